@@ -1,0 +1,1 @@
+"""Physics core (numpy/scipy/numba only; never imports rclpy)."""

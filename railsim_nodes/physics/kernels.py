@@ -1,0 +1,398 @@
+"""Compiled (numba) kernels: banded LDLᵀ factorisation/solve and the Newmark time loop.
+
+Matrices are symmetric, in LAPACK lower band form ``ab[k, j] = A[j + k, j]``. The systems here
+have a half-bandwidth of 3–4, so a factorisation is O(n) and cheap enough to redo whenever the
+active set of a unilateral support changes.
+
+*Switchable supports* model unilateral contact (a hanging sleeper, a tensionless bed): each has up
+to four DOFs (``dofs``, -1 for unused), a stiffness ``Ks`` and damping ``Cs`` block, a load ``f0``
+(the gap term, so its force on the structure is ``-(Ks u - f0) - Cs v``) and a gap function
+``g = gvec · u_e - g0``; it is active (in contact) while g > 0.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def ldl_factor(ab, L, D):
+    """Factor the banded SPD matrix ``ab`` into unit lower band ``L`` and diagonal ``D``.
+    Returns the smallest pivot (≤ 0 means the matrix is not positive definite)."""
+    p1, n = ab.shape
+    p = p1 - 1
+    minpiv = np.inf
+    for j in range(n):
+        k0 = max(0, j - p)
+        s = ab[0, j]
+        for k in range(k0, j):
+            l = L[j - k, k]
+            s -= l * l * D[k]
+        D[j] = s
+        if s < minpiv:
+            minpiv = s
+        L[0, j] = 1.0
+        for i in range(j + 1, min(n, j + p + 1)):
+            s = ab[i - j, j]
+            for k in range(max(0, i - p), j):
+                s -= L[i - k, k] * L[j - k, k] * D[k]
+            L[i - j, j] = s / D[j]
+    return minpiv
+
+
+@njit(cache=True)
+def ldl_solve(L, D, b):
+    """Solve (L D Lᵀ) x = b in place; b has shape (n, m)."""
+    p1, n = L.shape
+    p = p1 - 1
+    m = b.shape[1]
+    for j in range(n):
+        for i in range(j + 1, min(n, j + p + 1)):
+            l = L[i - j, j]
+            for c in range(m):
+                b[i, c] -= l * b[j, c]
+    for j in range(n):
+        for c in range(m):
+            b[j, c] /= D[j]
+    for j in range(n - 1, -1, -1):
+        for i in range(j + 1, min(n, j + p + 1)):
+            l = L[i - j, j]
+            for c in range(m):
+                b[j, c] -= l * b[i, c]
+
+
+@njit(cache=True)
+def band_mv_add(ab, x, y, scale):
+    """y += scale * A x for symmetric lower band A; x, y of shape (n, m)."""
+    p1, n = ab.shape
+    m = x.shape[1]
+    for j in range(n):
+        d = ab[0, j] * scale
+        for c in range(m):
+            y[j, c] += d * x[j, c]
+        for k in range(1, min(p1, n - j)):
+            d = ab[k, j] * scale
+            for c in range(m):
+                y[j + k, c] += d * x[j, c]
+                y[j, c] += d * x[j + k, c]
+
+
+@njit(cache=True)
+def add_switchables(ab, dofs, blocks, active, scale):
+    """ab += scale * Σ_active blocks (lower triangle, in place)."""
+    for s in range(dofs.shape[0]):
+        if not active[s]:
+            continue
+        for a in range(4):
+            r = dofs[s, a]
+            if r < 0:
+                continue
+            for b in range(4):
+                c = dofs[s, b]
+                if c < 0 or r < c:
+                    continue
+                ab[r - c, c] += scale * blocks[s, a, b]
+
+
+@njit(cache=True)
+def switch_mv_add(dofs, blocks, active, x, y, scale):
+    """y += scale * Σ_active blocks x (column 0 only: switchables imply a single state column)."""
+    for s in range(dofs.shape[0]):
+        if not active[s]:
+            continue
+        for a in range(4):
+            r = dofs[s, a]
+            if r < 0:
+                continue
+            acc = 0.0
+            for b in range(4):
+                c = dofs[s, b]
+                if c >= 0:
+                    acc += blocks[s, a, b] * x[c, 0]
+            y[r, 0] += scale * acc
+
+
+@njit(cache=True)
+def switch_loads_add(dofs, f0, active, y):
+    for s in range(dofs.shape[0]):
+        if not active[s]:
+            continue
+        for a in range(4):
+            r = dofs[s, a]
+            if r >= 0:
+                y[r, 0] += f0[s, a]
+
+
+@njit(cache=True)
+def update_active(dofs, gvec, g0, u, active):
+    """Set ``active`` from the gap functions at state ``u``; return the number of changes."""
+    changes = 0
+    for s in range(dofs.shape[0]):
+        g = -g0[s]
+        for a in range(4):
+            r = dofs[s, a]
+            if r >= 0:
+                g += gvec[s, a] * u[r, 0]
+        new = g > 0.0
+        if new != active[s]:
+            active[s] = new
+            changes += 1
+    return changes
+
+
+@njit(cache=True)
+def moving_loads_add(node_y, node_w, y, Q, f):
+    """Consistent nodal loads of point loads Q (N, downward) at positions y (m) into f[:, 0].
+    Loads outside the mesh are ignored."""
+    n = node_y.shape[0]
+    for i in range(y.shape[0]):
+        yi = y[i]
+        if yi < node_y[0] or yi > node_y[n - 1]:
+            continue
+        e = np.searchsorted(node_y, yi, side="right") - 1
+        if e >= n - 1:
+            e = n - 2
+        h = node_y[e + 1] - node_y[e]
+        xi = (yi - node_y[e]) / h
+        x2 = xi * xi
+        x3 = x2 * xi
+        q = Q[i]
+        f[node_w[e], 0] += q * (1 - 3 * x2 + 2 * x3)
+        f[node_w[e] + 1, 0] += q * h * (xi - 2 * x2 + x3)
+        f[node_w[e + 1], 0] += q * (3 * x2 - 2 * x3)
+        f[node_w[e + 1] + 1, 0] += q * h * (x3 - x2)
+
+
+@njit(cache=True)
+def static_active_set(K, L, D, sw_dofs, sw_K, sw_f0, sw_g, sw_g0, active, f, u, max_iter):
+    """Solve (K + Σ_active Ks) u = f + Σ_active f0 with an active-set iteration, warm-started
+    from ``active``. Returns the number of iterations (max_iter + 1 if not converged)."""
+    ns = sw_dofs.shape[0]
+    work = np.empty_like(K)
+    for it in range(max_iter + 1):
+        work[:, :] = K
+        add_switchables(work, sw_dofs, sw_K, active, 1.0)
+        ldl_factor(work, L, D)
+        u[:, :] = f
+        switch_loads_add(sw_dofs, sw_f0, active, u)
+        ldl_solve(L, D, u)
+        if ns == 0 or update_active(sw_dofs, sw_g, sw_g0, u, active) == 0:
+            return it + 1
+    return max_iter + 1
+
+
+@njit(cache=True)
+def newmark_block(nsteps, dt, beta, gamma, t0,
+                  K, C, M, Kb, L, D,
+                  sw_dofs, sw_K, sw_C, sw_f0, sw_g, sw_g0, active,
+                  u, v, a,
+                  P, H0, H1,
+                  node_y, node_w, wy0, wspeed, wQ,
+                  max_iter):
+    """Advance the Newmark scheme (β, γ) by ``nsteps`` steps of ``dt`` from time ``t0``.
+
+    M ü + C u̇ + K u = f(t) + switchable forces. ``Kb = K + a0 M + a1 C`` (without switchables) and
+    its factorisation ``L, D`` for the current ``active`` set are kept by the caller and updated
+    here when the set changes. f(t) = P h(t) + moving loads, h interpolated linearly from ``H0``
+    (start of block) to ``H1`` (end); moving loads at ``wy0 + wspeed * t``. State (n, m) in place.
+    Returns (number of active-set changes, number of steps whose iteration did not settle)."""
+    n, m = u.shape
+    a0 = 1.0 / (beta * dt * dt)
+    a1 = gamma / (beta * dt)
+    a2 = 1.0 / (beta * dt)
+    a3 = 1.0 / (2.0 * beta) - 1.0
+    a4 = gamma / beta - 1.0
+    a5 = dt / 2.0 * (gamma / beta - 2.0)
+    ns = sw_dofs.shape[0]
+    r = P.shape[1]
+    nw = wy0.shape[0]
+    f = np.empty((n, m))
+    rhs = np.empty((n, m))
+    tmpM = np.empty((n, m))
+    tmpC = np.empty((n, m))
+    unew = np.empty((n, m))
+    wy = np.empty(nw)
+    work = np.empty_like(Kb)
+    changes_total = 0
+    unsettled = 0
+    for s in range(1, nsteps + 1):
+        t = t0 + s * dt
+        frac = s / nsteps
+        # external load at t_{n+1}
+        for i in range(n):
+            for c in range(m):
+                f[i, c] = 0.0
+        for k in range(r):
+            for c in range(m):
+                hk = H0[k, c] + (H1[k, c] - H0[k, c]) * frac
+                if hk != 0.0:
+                    for i in range(n):
+                        f[i, c] += P[i, k] * hk
+        if nw > 0:
+            for i in range(nw):
+                wy[i] = wy0[i] + wspeed * t
+            moving_loads_add(node_y, node_w, wy, wQ, f)
+        for i in range(n):
+            for c in range(m):
+                tmpM[i, c] = a0 * u[i, c] + a2 * v[i, c] + a3 * a[i, c]
+                tmpC[i, c] = a1 * u[i, c] + a4 * v[i, c] + a5 * a[i, c]
+        for it in range(max_iter + 1):
+            for i in range(n):
+                for c in range(m):
+                    rhs[i, c] = f[i, c]
+            band_mv_add(M, tmpM, rhs, 1.0)
+            band_mv_add(C, tmpC, rhs, 1.0)
+            if ns > 0:
+                switch_mv_add(sw_dofs, sw_C, active, tmpC, rhs, 1.0)
+                switch_loads_add(sw_dofs, sw_f0, active, rhs)
+            ldl_solve(L, D, rhs)
+            if ns == 0:
+                break
+            ch = update_active(sw_dofs, sw_g, sw_g0, rhs, active)
+            if ch == 0:
+                break
+            changes_total += ch
+            work[:, :] = Kb
+            add_switchables(work, sw_dofs, sw_K, active, 1.0)
+            add_switchables(work, sw_dofs, sw_C, active, a1)
+            ldl_factor(work, L, D)
+            if it == max_iter:
+                unsettled += 1
+        for i in range(n):
+            for c in range(m):
+                unew[i, c] = rhs[i, c]
+                anew = a0 * (unew[i, c] - u[i, c]) - a2 * v[i, c] - a3 * a[i, c]
+                v[i, c] = v[i, c] + dt * ((1.0 - gamma) * a[i, c] + gamma * anew)
+                a[i, c] = anew
+                u[i, c] = unew[i, c]
+    return changes_total, unsettled
+
+
+@njit(cache=True, fastmath=True)
+def _mv2_add(Mb, x, Cb, z, y):
+    """y += M x + C z for two symmetric lower band matrices of equal shape (1-D vectors)."""
+    p1, n = Mb.shape
+    for j in range(n):
+        acc = y[j] + Mb[0, j] * x[j] + Cb[0, j] * z[j]
+        xj = x[j]
+        zj = z[j]
+        for k in range(1, min(p1, n - j)):
+            mk = Mb[k, j]
+            ck = Cb[k, j]
+            y[j + k] += mk * xj + ck * zj
+            acc += mk * x[j + k] + ck * z[j + k]
+        y[j] = acc
+
+
+@njit(cache=True, fastmath=True)
+def _ldl_solve1(L, D, b):
+    p1, n = L.shape
+    for j in range(n):
+        bj = b[j]
+        for k in range(1, min(p1, n - j)):
+            b[j + k] -= L[k, j] * bj
+    for j in range(n):
+        b[j] /= D[j]
+    for j in range(n - 1, -1, -1):
+        acc = b[j]
+        for k in range(1, min(p1, n - j)):
+            acc -= L[k, j] * b[j + k]
+        b[j] = acc
+
+
+@njit(cache=True)
+def newmark_block1(nsteps, dt, beta, gamma, t0,
+                   K, C, M, Kb, L, D,
+                   sw_dofs, sw_K, sw_C, sw_f0, sw_g, sw_g0, active,
+                   u, v, a,
+                   P, H0, H1,
+                   node_y, node_w, wy0, wspeed, wQ,
+                   max_iter, out_every, U_out, V_out, A_out, act_out):
+    """Single-load-case (1-D state) version of :func:`newmark_block`, faster for the rail.
+    Every ``out_every`` steps the state is written to row k of U_out/V_out/A_out/act_out
+    (arrays with 0 rows: no recording). Returns (active-set changes, unsettled steps)."""
+    n = u.shape[0]
+    a0 = 1.0 / (beta * dt * dt)
+    a1 = gamma / (beta * dt)
+    a2 = 1.0 / (beta * dt)
+    a3 = 1.0 / (2.0 * beta) - 1.0
+    a4 = gamma / beta - 1.0
+    a5 = dt / 2.0 * (gamma / beta - 2.0)
+    ns = sw_dofs.shape[0]
+    r = P.shape[1]
+    nw = wy0.shape[0]
+    rhs = np.empty(n)
+    base = np.empty(n)
+    tmpM = np.empty(n)
+    tmpC = np.empty(n)
+    rhs2 = np.empty((n, 1))
+    tmp2 = np.empty((n, 1))
+    wy = np.empty(nw)
+    work = np.empty_like(Kb)
+    fw = np.zeros((n, 1))
+    changes_total = 0
+    unsettled = 0
+    rec = U_out.shape[0] > 0
+    k_out = 0
+    for s in range(1, nsteps + 1):
+        t = t0 + s * dt
+        frac = s / nsteps
+        for i in range(n):
+            tmpM[i] = a0 * u[i] + a2 * v[i] + a3 * a[i]
+            tmpC[i] = a1 * u[i] + a4 * v[i] + a5 * a[i]
+        for i in range(n):
+            base[i] = 0.0
+        for k in range(r):
+            hk = H0[k, 0] + (H1[k, 0] - H0[k, 0]) * frac
+            if hk != 0.0:
+                for i in range(n):
+                    base[i] += P[i, k] * hk
+        if nw > 0:
+            for i in range(nw):
+                wy[i] = wy0[i] + wspeed * t
+            moving_loads_add(node_y, node_w, wy, wQ, fw)
+            for i in range(n):
+                if fw[i, 0] != 0.0:
+                    base[i] += fw[i, 0]
+                    fw[i, 0] = 0.0
+        _mv2_add(M, tmpM, C, tmpC, base)
+        for it in range(max_iter + 1):
+            for i in range(n):
+                rhs[i] = base[i]
+            if ns == 0:
+                _ldl_solve1(L, D, rhs)
+                break
+            for i in range(n):
+                rhs2[i, 0] = rhs[i]
+                tmp2[i, 0] = tmpC[i]
+            switch_mv_add(sw_dofs, sw_C, active, tmp2, rhs2, 1.0)
+            switch_loads_add(sw_dofs, sw_f0, active, rhs2)
+            for i in range(n):
+                rhs[i] = rhs2[i, 0]
+            _ldl_solve1(L, D, rhs)
+            for i in range(n):
+                rhs2[i, 0] = rhs[i]
+            ch = update_active(sw_dofs, sw_g, sw_g0, rhs2, active)
+            if ch == 0:
+                break
+            changes_total += ch
+            work[:, :] = Kb
+            add_switchables(work, sw_dofs, sw_K, active, 1.0)
+            add_switchables(work, sw_dofs, sw_C, active, a1)
+            ldl_factor(work, L, D)
+            if it == max_iter:
+                unsettled += 1
+        for i in range(n):
+            anew = a0 * (rhs[i] - u[i]) - a2 * v[i] - a3 * a[i]
+            v[i] = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * anew)
+            a[i] = anew
+            u[i] = rhs[i]
+        if rec and s % out_every == 0:
+            for i in range(n):
+                U_out[k_out, i] = u[i]
+                V_out[k_out, i] = v[i]
+                A_out[k_out, i] = a[i]
+            for i in range(ns):
+                act_out[k_out, i] = active[i]
+            k_out += 1
+    return changes_total, unsettled

@@ -1,0 +1,249 @@
+"""Rail beam on a spatially varying support: the rail as an Euler–Bernoulli beam (Hermite
+elements), on either
+
+* ``continuous``: a Winkler foundation k(y), c(y) (N/m², N s/m²) combining each sleeper's rail pad
+  and its surrogate sleeper/ballast support in series, spread over the sleeper's bearing width
+  (``sleeper_width``) or over its tributary length (``tributary``, the classic continuous
+  foundation), or
+* ``discrete``: per rail seat a pad spring–damper, a (half-)sleeper mass and a ballast
+  spring–damper.
+
+Sign convention: y along the track (m), deflection w and loads positive downward; a rail-seat
+force is positive in compression (rail pushing the sleeper down). A support with a gap δ > 0
+(hanging sleeper) is unilateral: it carries no tension and closes only once the rail (discrete:
+the sleeper) has moved δ; ``tensionless`` makes every support unilateral.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import fem
+from .system import BeamSystem, Switchables
+
+
+@dataclass
+class RailSection:
+    EI: float                 # bending stiffness, N m²
+    mass_per_length: float    # kg/m
+
+
+@dataclass
+class RailSupports:
+    """Per-sleeper support properties, arrays of length n_sleepers (one rail seat each)."""
+    y: np.ndarray             # sleeper (rail-seat) positions along the rail, m
+    k_pad: np.ndarray         # pad stiffness, N/m
+    c_pad: np.ndarray         # pad damping, N s/m
+    k_ballast: np.ndarray     # sleeper/ballast support stiffness per rail seat, N/m
+    c_ballast: np.ndarray     # its damping, N s/m
+    mass: np.ndarray          # sleeper mass per rail seat (half sleeper), kg
+    gap: np.ndarray           # gap δ under the sleeper, m (≥ 0)
+    width: np.ndarray         # sleeper bearing width at the rail seat, m
+
+    @property
+    def k_seat(self):
+        """Pad and ballast in series, N/m."""
+        return self.k_pad * self.k_ballast / (self.k_pad + self.k_ballast)
+
+    @property
+    def c_seat(self):
+        """Equivalent series damping of the two Kelvin–Voigt elements (low-frequency limit)."""
+        kp, kb = self.k_pad, self.k_ballast
+        return (self.c_pad * kb**2 + self.c_ballast * kp**2) / (kp + kb) ** 2
+
+
+FOUNDATIONS = ("continuous", "discrete")
+DISTRIBUTIONS = ("sleeper_width", "tributary")
+
+
+class RailModel:
+    """Assembled rail-on-supports model. ``system`` is what the solvers advance."""
+
+    def __init__(self, section: RailSection, supports: RailSupports, length, element_length=0.1,
+                 foundation="continuous", distribution="sleeper_width", tensionless=False,
+                 extra_keypoints=()):
+        if foundation not in FOUNDATIONS:
+            raise ValueError(f"foundation must be one of {FOUNDATIONS}, got {foundation!r}")
+        if distribution not in DISTRIBUTIONS:
+            raise ValueError(f"distribution must be one of {DISTRIBUTIONS}, got {distribution!r}")
+        self.section, self.sup, self.length = section, supports, float(length)
+        self.foundation, self.distribution, self.tensionless = foundation, distribution, tensionless
+        s = supports
+        ns = len(s.y)
+        self.n_sleepers = ns
+        # zones of the continuous foundation
+        if distribution == "sleeper_width":
+            lo, hi = s.y - s.width / 2, s.y + s.width / 2
+        else:
+            mid = (s.y[1:] + s.y[:-1]) / 2
+            lo = np.concatenate([[max(0.0, s.y[0] - (mid[0] - s.y[0]) if ns > 1 else 0.0)], mid])
+            hi = np.concatenate([mid, [min(self.length, s.y[-1] + (s.y[-1] - mid[-1]) if ns > 1 else self.length)]])
+            lo[0], hi[-1] = max(0.0, lo[0]), min(self.length, hi[-1])
+        self.zone_lo, self.zone_hi = np.clip(lo, 0, self.length), np.clip(hi, 0, self.length)
+        kp = [0.0, self.length, *s.y, *extra_keypoints]
+        if foundation == "continuous":
+            kp += [*self.zone_lo, *self.zone_hi]
+        y = fem.mesh_between(kp, element_length)
+        self.node_y = y
+        nn = len(y)
+        self.sleeper_node = np.searchsorted(y, s.y - 1e-9)
+        if not np.allclose(y[self.sleeper_node], s.y, atol=1e-9):
+            raise ValueError("sleeper positions must lie on the rail (0 ≤ y ≤ length)")
+        # DOF numbering: rail node (w, θ), then the sleeper DOF of that node (discrete only)
+        has_sl = np.zeros(nn, int)
+        if foundation == "discrete":
+            np.add.at(has_sl, self.sleeper_node, 1)
+            if has_sl.max() > 1:
+                raise ValueError("two sleepers at the same rail node")
+        per_node = 2 + has_sl
+        node_w = np.concatenate([[0], np.cumsum(per_node)[:-1]])
+        self.node_w = node_w
+        n = int(per_node.sum())
+        self.sleeper_dof = node_w[self.sleeper_node] + 2 if foundation == "discrete" else None
+        p = 4 if foundation == "discrete" else 3
+        asm = fem.BandAssembler(n, p)
+        h = np.diff(y)
+        self.h = h
+        self.edofs = fem.element_dofs_from_nodes(node_w)
+        ne = len(h)
+        self.Ke_bend = fem.bending_stiffness(np.full(ne, section.EI), h)
+        self.Me = fem.consistent_mass(np.full(ne, section.mass_per_length), h)
+        K, C, M = asm.zeros(), asm.zeros(), asm.zeros()
+        asm.add(K, self.edofs, self.Ke_bend)
+        asm.add(M, self.edofs, self.Me)
+        f_const = np.zeros(n)
+        switch = []
+        unilateral = tensionless | (s.gap > 0)
+        # element-level always-on foundation (for internal-force recovery)
+        self.Kf_e = np.zeros((ne, 4, 4))
+        self.Cf_e = np.zeros((ne, 4, 4))
+        self.fe_const = np.zeros((ne, 4))
+        if foundation == "continuous":
+            mid = (y[1:] + y[:-1]) / 2
+            zone = np.full(ne, -1)
+            for j in range(ns):
+                inz = (mid > self.zone_lo[j]) & (mid < self.zone_hi[j])
+                zone[inz] = j
+            self.elem_zone = zone
+            zl = np.maximum(self.zone_hi - self.zone_lo, 1e-12)
+            k_line = np.where(zone >= 0, s.k_seat[zone] / zl[zone], 0.0)
+            c_line = np.where(zone >= 0, s.c_seat[zone] / zl[zone], 0.0)
+            gap_e = np.where(zone >= 0, s.gap[zone], 0.0)
+            Kf = fem.consistent_mass(k_line, h)
+            Cf = fem.consistent_mass(c_line, h)
+            Nint = fem.shape_integral(h)
+            f0 = (k_line * gap_e)[:, None] * Nint
+            sw_e = (zone >= 0) & unilateral[np.maximum(zone, 0)]
+            on = (zone >= 0) & ~sw_e
+            asm.add(K, self.edofs[on], Kf[on])
+            asm.add(C, self.edofs[on], Cf[on])
+            np.add.at(f_const, self.edofs[on], f0[on])
+            self.Kf_e[on], self.Cf_e[on], self.fe_const[on] = Kf[on], Cf[on], f0[on]
+            idx = np.flatnonzero(sw_e)
+            self.switch_elem = idx
+            if len(idx):
+                gvec = np.tile([0.5, 0.0, 0.5, 0.0], (len(idx), 1)) * 1.0
+                gvec[:, 1], gvec[:, 3] = h[idx] / 8, -h[idx] / 8
+                switch.append(Switchables(self.edofs[idx].astype(np.int64), Kf[idx], Cf[idx],
+                                          f0[idx], gvec, gap_e[idx]))
+            # linear functionals for the rail-seat force of each zone: F = Su·u + Sv·v - S0
+            self._zone_Nk = k_line[:, None] * Nint
+            self._zone_Nc = c_line[:, None] * Nint
+            self._zone_f0 = k_line * gap_e * h
+            self._zone_sum = np.zeros((ne, ns))
+            self._zone_sum[np.flatnonzero(zone >= 0), zone[zone >= 0]] = 1.0
+        else:
+            sd = self.sleeper_dof
+            wd = node_w[self.sleeper_node]
+            pad_dofs = np.stack([wd, sd], axis=1)
+            blk = np.array([[1.0, -1.0], [-1.0, 1.0]])
+            asm.add(K, pad_dofs, s.k_pad[:, None, None] * blk)
+            asm.add(C, pad_dofs, s.c_pad[:, None, None] * blk)
+            asm.add_diagonal(M, sd, s.mass)
+            on = ~unilateral
+            asm.add_diagonal(K, sd[on], s.k_ballast[on])
+            asm.add_diagonal(C, sd[on], s.c_ballast[on])
+            np.add.at(f_const, sd[on], (s.k_ballast * s.gap)[on])
+            idx = np.flatnonzero(unilateral)
+            self.switch_sleeper = idx
+            self.switch_elem = np.zeros(0, int)
+            if len(idx):
+                d = np.full((len(idx), 4), -1, np.int64)
+                d[:, 0] = sd[idx]
+                Ks = np.zeros((len(idx), 4, 4))
+                Cs = np.zeros((len(idx), 4, 4))
+                Ks[:, 0, 0], Cs[:, 0, 0] = s.k_ballast[idx], s.c_ballast[idx]
+                f0 = np.zeros((len(idx), 4))
+                f0[:, 0] = s.k_ballast[idx] * s.gap[idx]
+                gv = np.zeros((len(idx), 4))
+                gv[:, 0] = 1.0
+                switch.append(Switchables(d, Ks, Cs, f0, gv, s.gap[idx].copy()))
+        self.system = BeamSystem(K=K, C=C, M=M, P=np.zeros((n, 0)), switch=Switchables.concat(switch),
+                                 node_y=y, node_w=node_w.astype(np.int64),
+                                 f_const=f_const if np.any(f_const) else None)
+
+    # ---------------------------------------------------------------- outputs
+    def sleeper_forces(self, u, v, active):
+        """Rail-seat force of every sleeper (N, compression positive), shape (..., n_sleepers).
+        Continuous: ∫ k (w - δ) + c ẇ over the sleeper's zone; discrete: the pad force."""
+        u = np.asarray(u)
+        v = np.zeros_like(u) if v is None else np.asarray(v)
+        if self.foundation == "discrete":
+            wd = self.node_w[self.sleeper_node]
+            sd = self.sleeper_dof
+            return (self.sup.k_pad * (u[..., wd] - u[..., sd]) + self.sup.c_pad * (v[..., wd] - v[..., sd]))
+        ue, ve = u[..., self.edofs], v[..., self.edofs]
+        fe = (np.einsum("ea,...ea->...e", self._zone_Nk, ue) - self._zone_f0
+              + np.einsum("ea,...ea->...e", self._zone_Nc, ve))
+        on = np.ones(fe.shape, bool)
+        if len(self.switch_elem):
+            on[..., self.switch_elem] = np.asarray(active, bool)
+        return np.where(on, fe, 0.0) @ self._zone_sum
+
+    def ballast_forces(self, u, v, active):
+        """Force carried by each sleeper's ballast (N); continuous: equals the rail-seat force."""
+        if self.foundation != "discrete":
+            return self.sleeper_forces(u, v, active)
+        sd = self.sleeper_dof
+        s = self.sup
+        F = s.k_ballast * (np.asarray(u)[..., sd] - s.gap) + s.c_ballast * np.asarray(v)[..., sd]
+        on = np.ones(F.shape, bool)
+        if len(self.switch_sleeper):
+            on[..., self.switch_sleeper] = np.asarray(active, bool)
+        return np.where(on, F, 0.0)
+
+    def deflection(self, u):
+        """Rail deflection at the nodes (m, downward positive), shape (..., n_nodes)."""
+        return np.asarray(u)[..., self.node_w]
+
+    def wheel_element_loads(self, wheel_y, wheel_Q):
+        """Consistent loads of point loads inside each element, (..., ne, 4)."""
+        wy = np.atleast_2d(np.asarray(wheel_y, float))
+        Q = np.broadcast_to(np.asarray(wheel_Q, float), wy.shape)
+        out = np.zeros((wy.shape[0], len(self.h), 4))
+        e = np.clip(np.searchsorted(self.node_y, wy, side="right") - 1, 0, len(self.h) - 1)
+        inside = (wy >= self.node_y[0]) & (wy <= self.node_y[-1])
+        xi = (wy - self.node_y[e]) / self.h[e]
+        N = fem.shape_values(xi, self.h[e]) * (Q * inside)[..., None]
+        t = np.broadcast_to(np.arange(wy.shape[0])[:, None], wy.shape)
+        np.add.at(out, (t, e), N)
+        return out.reshape(np.shape(wheel_y)[:-1] + out.shape[1:]) if np.ndim(wheel_y) > 1 else out[0]
+
+    def internal_forces(self, u, v=None, a=None, active=None, wheel_y=None, wheel_Q=None):
+        """Rail bending moment M (N m, sagging positive) and shear V (N) at the nodes."""
+        u = np.asarray(u)
+        Ke = self.Ke_bend + self.Kf_e
+        Ce = self.Cf_e
+        fe = np.broadcast_to(self.fe_const, u.shape[:-1] + self.fe_const.shape).copy()
+        if len(self.switch_elem) and active is not None:
+            act = np.asarray(active, bool)
+            sw = self.system.switch
+            Ke = np.broadcast_to(Ke, u.shape[:-1] + Ke.shape).copy()
+            Ce = np.broadcast_to(Ce, u.shape[:-1] + Ce.shape).copy()
+            Ke[..., self.switch_elem, :, :] += sw.K * act[..., None, None]
+            Ce[..., self.switch_elem, :, :] += sw.C * act[..., None, None]
+            fe[..., self.switch_elem, :] += sw.f0 * act[..., None]
+        if wheel_y is not None:
+            fe = fe + self.wheel_element_loads(wheel_y, wheel_Q)
+        return fem.nodal_internal_forces(self.edofs, Ke, fe, u, v, Ce, a, self.Me)

@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Idempotent project setup: creates .venv (Python 3.10-3.13) with the pinned dependencies and the
+# project installed in it. Re-running only installs what changed.
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$here"
+PY="${PYTHON:-python3}"
+VENV="$here/.venv"
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+
+if [ ! -x "$VENV/bin/python" ]; then
+  echo "[setup] creating $VENV"
+  "$PY" -m venv "$VENV"
+fi
+if [ ! -x "$VENV/bin/uv" ]; then
+  "$VENV/bin/python" -m pip install -q --disable-pip-version-check uv==0.13.8
+fi
+UV=("$VENV/bin/uv" pip install --python "$VENV/bin/python" -q)
+stamp="$VENV/.railsim-deps"
+want="$(cat requirements.txt setup.py | sha256sum | cut -d' ' -f1)"
+if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
+  echo "[setup] installing pinned dependencies"
+  "${UV[@]}" -r requirements.txt
+  "${UV[@]}" --no-deps -e .
+  echo "$want" > "$stamp"
+fi
+echo "[setup] ready: $VENV"

@@ -1,0 +1,45 @@
+"""ament_python package railsim_nodes (also installable with plain pip)."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "railsim_nodes"
+
+
+def tree(pattern):
+    return sorted(p for p in glob(pattern, recursive=True) if not p.endswith("/"))
+
+
+def share(sub, pattern):
+    return (f"share/{PACKAGE}/{sub}", [p for p in tree(pattern) if "." in p.rsplit("/", 1)[-1]])
+
+
+# Console scripts: the `railsim` CLI plus one executable per ROS node (added by the node-graph work).
+CONSOLE_SCRIPTS = [
+    "railsim = railsim_nodes.cli:main",
+]
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["tests", "tests.*", "bench", "bench.*"]),
+    package_data={PACKAGE: ["data/*"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        share("config/rails", "config/rails/*.yaml"),
+        share("config/pads", "config/pads/*.yaml"),
+        share("config/ballast", "config/ballast/*.yaml"),
+        share("config/sleepers", "config/sleepers/*.yaml"),
+        share("config/vehicles", "config/vehicles/*.yaml"),
+        share("config/scenarios", "config/scenarios/*.yaml"),
+    ],
+    install_requires=["numpy", "scipy", "pyyaml", "matplotlib", "numba"],
+    zip_safe=True,
+    maintainer="railsim engineers",
+    maintainer_email="railsim@example.com",
+    description="Railway sleeper dynamics as a ROS 2 node graph",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={"console_scripts": CONSOLE_SCRIPTS},
+)
