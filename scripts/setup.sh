@@ -15,7 +15,7 @@ fi
 if [ ! -x "$VENV/bin/uv" ]; then
   "$VENV/bin/python" -m pip install -q --disable-pip-version-check uv==0.13.8
 fi
-UV=("$VENV/bin/uv" pip install --python "$VENV/bin/python" -q)
+UV=("$VENV/bin/uv" pip install --python "$VENV/bin/python" -q --compile-bytecode)
 stamp="$VENV/.railsim-deps"
 want="$(cat requirements.txt setup.py | sha256sum | cut -d' ' -f1)"
 if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then

@@ -65,10 +65,18 @@ def partial_shape_integral(h, xa, xb):
     return (prim(np.asarray(xb, float)) - prim(np.asarray(xa, float))) * np.asarray(h, float)[..., None]
 
 
-def mesh_between(keypoints, max_h):
+def mesh_between(keypoints, max_h, tol=1e-9):
     """Node coordinates: every interval between sorted ``keypoints`` split into equal elements of
-    length ≤ ``max_h``. Key points (supports, load points, property jumps) are always nodes."""
+    length ≤ ``max_h``. Key points (supports, load points, property jumps) are always nodes.
+    Key points closer than ``tol`` (m) are one node (they differ only by round-off, e.g. a zone
+    end 35.99999999999999 vs the beam end 36.0; a separate node would make a ~1e-14 m element and
+    a singular stiffness matrix); the largest coordinate is kept exactly."""
     kp = np.unique(np.asarray(keypoints, float))
+    if len(kp) > 1:
+        keep = np.concatenate([[True], np.diff(kp) > tol])
+        last = kp[-1]
+        kp = kp[keep]
+        kp[-1] = last
     nodes = [kp[:1]]
     for a, b in zip(kp[:-1], kp[1:]):
         n = max(1, int(np.ceil((b - a) / max_h - 1e-9)))
@@ -159,3 +167,120 @@ def nodal_internal_forces(dofs, Ke, fe, u, v=None, Ce=None, a=None, Me=None):
     cnt[:-1] += 1
     cnt[1:] += 1
     return M / cnt, V / cnt
+
+
+def point_load_matrix(node_y, node_w, n, wheel_y, wheel_Q):
+    """Consistent nodal loads (n, T) of point loads ``wheel_Q`` (N) at positions ``wheel_y`` (T, nw)
+    (m); loads off the mesh are ignored. Vectorised counterpart of ``kernels.moving_loads_add``."""
+    wy = np.atleast_2d(np.asarray(wheel_y, float))
+    T, nw = wy.shape
+    Q = np.broadcast_to(np.asarray(wheel_Q, float), wy.shape)
+    h_all = np.diff(node_y)
+    e = np.clip(np.searchsorted(node_y, wy, side="right") - 1, 0, len(h_all) - 1)
+    inside = (wy >= node_y[0]) & (wy <= node_y[-1])
+    h = h_all[e]
+    N = shape_values((wy - node_y[e]) / h, h) * (Q * inside)[..., None]      # (T, nw, 4)
+    w = np.asarray(node_w)
+    rows = np.stack([w[e], w[e] + 1, w[e + 1], w[e + 1] + 1], axis=-1)       # (T, nw, 4)
+    cols = np.broadcast_to(np.arange(T)[:, None, None], rows.shape)
+    F = np.zeros((n, T))
+    np.add.at(F, (rows.ravel(), cols.ravel()), N.ravel())
+    return F
+
+
+class InternalForceOperator:
+    """Sparse linear map from states to nodal bending moment and shear (see
+    :func:`nodal_internal_forces`, which it reproduces), for fixed element matrices."""
+
+    def __init__(self, dofs, n, Ke, Ce=None, Me=None):
+        from scipy import sparse
+        ne = dofs.shape[0]
+        nn = ne + 1
+        cnt = np.full(nn, 2.0)
+        cnt[0] = cnt[-1] = 1.0
+        # selection of element end-force components into nodal M and V (with signs and averaging)
+        # M[i] += f_e[1] (e = i) ; M[i+1] -= f_e[3] ; V[i] -= f_e[0] ; V[i+1] += f_e[2]
+        e = np.arange(ne)
+        selM = sparse.coo_matrix((np.concatenate([1 / cnt[e], -1 / cnt[e + 1]]),
+                                  (np.concatenate([e, e + 1]), np.concatenate([4 * e + 1, 4 * e + 3]))),
+                                 shape=(nn, 4 * ne)).tocsr()
+        selV = sparse.coo_matrix((np.concatenate([-1 / cnt[e], 1 / cnt[e + 1]]),
+                                  (np.concatenate([e, e + 1]), np.concatenate([4 * e + 0, 4 * e + 2]))),
+                                 shape=(nn, 4 * ne)).tocsr()
+
+        def gather(Kx):
+            r = (4 * e[:, None, None] + np.arange(4)[None, :, None]) * np.ones((1, 1, 4), int)
+            c = np.broadcast_to(dofs[:, None, :], (ne, 4, 4))
+            return sparse.coo_matrix((Kx.ravel(), (r.ravel(), c.ravel())), shape=(4 * ne, n)).tocsr()
+
+        self.selM, self.selV = selM, selV
+        self.Mu, self.Vu = selM @ gather(Ke), selV @ gather(Ke)
+        self.Mv = self.Vv = self.Ma = self.Va = None
+        if Ce is not None:
+            G = gather(Ce)
+            self.Mv, self.Vv = selM @ G, selV @ G
+        if Me is not None:
+            G = gather(Me)
+            self.Ma, self.Va = selM @ G, selV @ G
+
+    def apply(self, u, v=None, a=None, fe=None, elems=None, patterns=None, h=None, point=None):
+        """M, V (..., nn) for states (..., n) (v, a optional) and the loads acting on elements:
+        ``fe`` (..., k, 4) on elements ``elems`` (k,) (all elements if None; may be constant);
+        ``patterns`` (ne, 4, r) element loads per unit amplitude with amplitudes ``h`` (..., r);
+        ``point`` = (e, N): point loads with element index e (..., nw) and consistent loads
+        N (..., nw, 4)."""
+        u = np.asarray(u)
+        lead = u.shape[:-1]
+        n = u.shape[-1]
+        U = u.reshape(-1, n)
+        M = np.asarray((self.Mu @ U.T).T)
+        V = np.asarray((self.Vu @ U.T).T)
+        for x, Rm, Rv in ((v, self.Mv, self.Vv), (a, self.Ma, self.Va)):
+            if x is not None and Rm is not None:
+                X = np.asarray(x).reshape(-1, n)
+                M += (Rm @ X.T).T
+                V += (Rv @ X.T).T
+        M = M.reshape(lead + (-1,))
+        V = V.reshape(lead + (-1,))
+        ne = M.shape[-1] - 1
+        if fe is not None:
+            e = np.arange(ne) if elems is None else np.asarray(elems)
+            self.subtract_loads(M, V, np.broadcast_to(e, np.shape(fe)[:-1]), np.asarray(fe))
+        if patterns is not None and h is not None:
+            key = id(patterns)
+            if getattr(self, "_pkey", None) != key:
+                Pf = patterns.reshape(4 * ne, -1)
+                self._pM, self._pV, self._pkey = self.selM @ Pf, self.selV @ Pf, key
+            M -= np.asarray(h) @ self._pM.T
+            V -= np.asarray(h) @ self._pV.T
+        if point is not None:
+            e, N = point
+            self.subtract_loads(M, V, np.broadcast_to(e, lead + np.shape(e)[-1:]),
+                          np.broadcast_to(N, lead + np.shape(N)[-2:]))
+        return M, V
+
+    def subtract_loads(self, M, V, e, f):
+        """Subtract the nodal effect of loads f (..., k, 4) on elements e (..., k) (in place)."""
+        nn = M.shape[-1]
+        cnt = np.full(nn, 2.0)
+        cnt[0] = cnt[-1] = 1.0
+        lead = f.shape[:-2]
+        if f.ndim == 2 and M.ndim > 1:          # constant element loads: same for every state
+            dM = np.zeros(nn)
+            dV = np.zeros(nn)
+            np.add.at(dM, e, -f[:, 1] / cnt[e])
+            np.add.at(dM, e + 1, f[:, 3] / cnt[e + 1])
+            np.add.at(dV, e, f[:, 0] / cnt[e])
+            np.add.at(dV, e + 1, -f[:, 2] / cnt[e + 1])
+            M += dM
+            V += dV
+            return
+        Mf = M.reshape(-1, nn)
+        Vf = V.reshape(-1, nn)
+        ff = f.reshape(-1, f.shape[-2], 4)
+        ef = np.broadcast_to(e, lead + e.shape[-1:]).reshape(-1, e.shape[-1])
+        r = np.broadcast_to(np.arange(ff.shape[0])[:, None], ef.shape)
+        np.add.at(Mf, (r, ef), -ff[..., 1] / cnt[ef])
+        np.add.at(Mf, (r, ef + 1), ff[..., 3] / cnt[ef + 1])
+        np.add.at(Vf, (r, ef), ff[..., 0] / cnt[ef])
+        np.add.at(Vf, (r, ef + 1), -ff[..., 2] / cnt[ef + 1])

@@ -181,93 +181,6 @@ def static_active_set(K, L, D, sw_dofs, sw_K, sw_f0, sw_g, sw_g0, active, f, u, 
     return max_iter + 1
 
 
-@njit(cache=True)
-def newmark_block(nsteps, dt, beta, gamma, t0,
-                  K, C, M, Kb, L, D,
-                  sw_dofs, sw_K, sw_C, sw_f0, sw_g, sw_g0, active,
-                  u, v, a,
-                  P, H0, H1,
-                  node_y, node_w, wy0, wspeed, wQ,
-                  max_iter):
-    """Advance the Newmark scheme (β, γ) by ``nsteps`` steps of ``dt`` from time ``t0``.
-
-    M ü + C u̇ + K u = f(t) + switchable forces. ``Kb = K + a0 M + a1 C`` (without switchables) and
-    its factorisation ``L, D`` for the current ``active`` set are kept by the caller and updated
-    here when the set changes. f(t) = P h(t) + moving loads, h interpolated linearly from ``H0``
-    (start of block) to ``H1`` (end); moving loads at ``wy0 + wspeed * t``. State (n, m) in place.
-    Returns (number of active-set changes, number of steps whose iteration did not settle)."""
-    n, m = u.shape
-    a0 = 1.0 / (beta * dt * dt)
-    a1 = gamma / (beta * dt)
-    a2 = 1.0 / (beta * dt)
-    a3 = 1.0 / (2.0 * beta) - 1.0
-    a4 = gamma / beta - 1.0
-    a5 = dt / 2.0 * (gamma / beta - 2.0)
-    ns = sw_dofs.shape[0]
-    r = P.shape[1]
-    nw = wy0.shape[0]
-    f = np.empty((n, m))
-    rhs = np.empty((n, m))
-    tmpM = np.empty((n, m))
-    tmpC = np.empty((n, m))
-    unew = np.empty((n, m))
-    wy = np.empty(nw)
-    work = np.empty_like(Kb)
-    changes_total = 0
-    unsettled = 0
-    for s in range(1, nsteps + 1):
-        t = t0 + s * dt
-        frac = s / nsteps
-        # external load at t_{n+1}
-        for i in range(n):
-            for c in range(m):
-                f[i, c] = 0.0
-        for k in range(r):
-            for c in range(m):
-                hk = H0[k, c] + (H1[k, c] - H0[k, c]) * frac
-                if hk != 0.0:
-                    for i in range(n):
-                        f[i, c] += P[i, k] * hk
-        if nw > 0:
-            for i in range(nw):
-                wy[i] = wy0[i] + wspeed * t
-            moving_loads_add(node_y, node_w, wy, wQ, f)
-        for i in range(n):
-            for c in range(m):
-                tmpM[i, c] = a0 * u[i, c] + a2 * v[i, c] + a3 * a[i, c]
-                tmpC[i, c] = a1 * u[i, c] + a4 * v[i, c] + a5 * a[i, c]
-        for it in range(max_iter + 1):
-            for i in range(n):
-                for c in range(m):
-                    rhs[i, c] = f[i, c]
-            band_mv_add(M, tmpM, rhs, 1.0)
-            band_mv_add(C, tmpC, rhs, 1.0)
-            if ns > 0:
-                switch_mv_add(sw_dofs, sw_C, active, tmpC, rhs, 1.0)
-                switch_loads_add(sw_dofs, sw_f0, active, rhs)
-            ldl_solve(L, D, rhs)
-            if ns == 0:
-                break
-            ch = update_active(sw_dofs, sw_g, sw_g0, rhs, active)
-            if ch == 0:
-                break
-            changes_total += ch
-            work[:, :] = Kb
-            add_switchables(work, sw_dofs, sw_K, active, 1.0)
-            add_switchables(work, sw_dofs, sw_C, active, a1)
-            ldl_factor(work, L, D)
-            if it == max_iter:
-                unsettled += 1
-        for i in range(n):
-            for c in range(m):
-                unew[i, c] = rhs[i, c]
-                anew = a0 * (unew[i, c] - u[i, c]) - a2 * v[i, c] - a3 * a[i, c]
-                v[i, c] = v[i, c] + dt * ((1.0 - gamma) * a[i, c] + gamma * anew)
-                a[i, c] = anew
-                u[i, c] = unew[i, c]
-    return changes_total, unsettled
-
-
 @njit(cache=True, fastmath=True)
 def _mv2_add(Mb, x, Cb, z, y):
     """y += M x + C z for two symmetric lower band matrices of equal shape (1-D vectors)."""
@@ -308,8 +221,13 @@ def newmark_block1(nsteps, dt, beta, gamma, t0,
                    P, H0, H1,
                    node_y, node_w, wy0, wspeed, wQ,
                    max_iter, out_every, U_out, V_out, A_out, act_out):
-    """Single-load-case (1-D state) version of :func:`newmark_block`, faster for the rail.
-    Every ``out_every`` steps the state is written to row k of U_out/V_out/A_out/act_out
+    """Newmark (β, γ) over ``nsteps`` steps of ``dt`` from time ``t0`` for one load case (1-D
+    state), with unilateral supports by an active-set iteration per step.
+
+    M ü + C u̇ + K u = f(t) + switchable forces. ``Kb = K + a0 M + a1 C`` (without switchables) and
+    its factorisation ``L, D`` for the current ``active`` set are kept by the caller and updated
+    here when the set changes. f(t) = P h(t) + moving loads, h interpolated linearly from ``H0``
+    (start of block) to ``H1`` (end); moving loads at ``wy0 + wspeed * t``. Every ``out_every`` steps the state is written to row k of U_out/V_out/A_out/act_out
     (arrays with 0 rows: no recording). Returns (active-set changes, unsettled steps)."""
     n = u.shape[0]
     a0 = 1.0 / (beta * dt * dt)
@@ -396,3 +314,119 @@ def newmark_block1(nsteps, dt, beta, gamma, t0,
                 act_out[k_out, i] = active[i]
             k_out += 1
     return changes_total, unsettled
+
+
+@njit(cache=True, fastmath=True)
+def _mv2_add_cols(Mb, X, Cb, Z, Y):
+    """Y += M X + C Z for symmetric lower band M, C and (n, m) arrays (columns innermost)."""
+    p1, n = Mb.shape
+    m = X.shape[1]
+    for j in range(n):
+        m0 = Mb[0, j]
+        c0 = Cb[0, j]
+        for c in range(m):
+            Y[j, c] += m0 * X[j, c] + c0 * Z[j, c]
+        for k in range(1, min(p1, n - j)):
+            mk = Mb[k, j]
+            ck = Cb[k, j]
+            for c in range(m):
+                Y[j + k, c] += mk * X[j, c] + ck * Z[j, c]
+                Y[j, c] += mk * X[j + k, c] + ck * Z[j + k, c]
+
+
+@njit(cache=True, fastmath=True)
+def newmark_multi(every, nout, dt, beta, gamma, C, M, L, D, u, v, a, P, H, U_out, V_out, A_out):
+    """Linear Newmark for m load cases sharing the matrices (no unilateral supports).
+
+    ``L, D`` factor K + a0 M + a1 C. Runs ``nout`` output steps of ``every`` internal steps;
+    the load is P h(t) with h interpolated linearly between the rows of H (nout + 1, r, m), row 0
+    at the current time. States (n, m) in place; if U_out (nout, m, n) has rows, the state after
+    output step k is written to U_out[k] (and V_out[k], A_out[k] when those have rows).""" 
+    n, m = u.shape
+    r = P.shape[1]
+    a0 = 1.0 / (beta * dt * dt)
+    a1 = gamma / (beta * dt)
+    a2 = 1.0 / (beta * dt)
+    a3 = 1.0 / (2.0 * beta) - 1.0
+    a4 = gamma / beta - 1.0
+    a5 = dt / 2.0 * (gamma / beta - 2.0)
+    rhs = np.empty((n, m))
+    tmpM = np.empty((n, m))
+    tmpC = np.empty((n, m))
+    h = np.empty((r, m))
+    rec_u = U_out.shape[0] > 0
+    rec_v = V_out.shape[0] > 0
+    rec_a = A_out.shape[0] > 0
+    for k in range(nout):
+        for s in range(1, every + 1):
+            frac = s / every
+            for q in range(r):
+                for c in range(m):
+                    h[q, c] = H[k, q, c] + (H[k + 1, q, c] - H[k, q, c]) * frac
+            for i in range(n):
+                for c in range(m):
+                    acc = 0.0
+                    for q in range(r):
+                        acc += P[i, q] * h[q, c]
+                    rhs[i, c] = acc
+                    tmpM[i, c] = a0 * u[i, c] + a2 * v[i, c] + a3 * a[i, c]
+                    tmpC[i, c] = a1 * u[i, c] + a4 * v[i, c] + a5 * a[i, c]
+            _mv2_add_cols(M, tmpM, C, tmpC, rhs)
+            ldl_solve(L, D, rhs)
+            for i in range(n):
+                for c in range(m):
+                    anew = a0 * (rhs[i, c] - u[i, c]) - a2 * v[i, c] - a3 * a[i, c]
+                    v[i, c] += dt * ((1.0 - gamma) * a[i, c] + gamma * anew)
+                    a[i, c] = anew
+                    u[i, c] = rhs[i, c]
+        for i in range(n):
+            for c in range(m):
+                if rec_u:
+                    U_out[k, c, i] = u[i, c]
+                if rec_v:
+                    V_out[k, c, i] = v[i, c]
+                if rec_a:
+                    A_out[k, c, i] = a[i, c]
+
+
+@njit(cache=True, fastmath=True)
+def newmark_hist1(every, nout, dt, beta, gamma, C, M, L, D, u, v, a, P, H, U_out, V_out, A_out):
+    """:func:`newmark_multi` for a single load case with 1-D state (faster for few cases):
+    H has shape (nout + 1, r), the outputs (nout, n) (or 0 rows: not recorded)."""
+    n = u.shape[0]
+    r = P.shape[1]
+    a0 = 1.0 / (beta * dt * dt)
+    a1 = gamma / (beta * dt)
+    a2 = 1.0 / (beta * dt)
+    a3 = 1.0 / (2.0 * beta) - 1.0
+    a4 = gamma / beta - 1.0
+    a5 = dt / 2.0 * (gamma / beta - 2.0)
+    rhs = np.empty(n)
+    tmpM = np.empty(n)
+    tmpC = np.empty(n)
+    h = np.empty(r)
+    for k in range(nout):
+        for s in range(1, every + 1):
+            frac = s / every
+            for q in range(r):
+                h[q] = H[k, q] + (H[k + 1, q] - H[k, q]) * frac
+            for i in range(n):
+                acc = 0.0
+                for q in range(r):
+                    acc += P[i, q] * h[q]
+                rhs[i] = acc
+                tmpM[i] = a0 * u[i] + a2 * v[i] + a3 * a[i]
+                tmpC[i] = a1 * u[i] + a4 * v[i] + a5 * a[i]
+            _mv2_add(M, tmpM, C, tmpC, rhs)
+            _ldl_solve1(L, D, rhs)
+            for i in range(n):
+                anew = a0 * (rhs[i] - u[i]) - a2 * v[i] - a3 * a[i]
+                v[i] += dt * ((1.0 - gamma) * a[i] + gamma * anew)
+                a[i] = anew
+                u[i] = rhs[i]
+        if U_out.shape[0] > 0:
+            U_out[k] = u
+        if V_out.shape[0] > 0:
+            V_out[k] = v
+        if A_out.shape[0] > 0:
+            A_out[k] = a

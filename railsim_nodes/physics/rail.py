@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import sparse
 
 from . import fem
 from .system import BeamSystem, Switchables
@@ -153,6 +154,13 @@ class RailModel:
             self._zone_f0 = k_line * gap_e * h
             self._zone_sum = np.zeros((ne, ns))
             self._zone_sum[np.flatnonzero(zone >= 0), zone[zone >= 0]] = 1.0
+            # sparse functionals of the rail-seat force over the always-on zone elements
+            on_z = (zone >= 0) & ~sw_e
+            e = np.flatnonzero(on_z)
+            rows, cols = np.repeat(zone[e], 4), self.edofs[e].ravel()
+            self._Su = sparse.csr_matrix((self._zone_Nk[e].ravel(), (rows, cols)), shape=(ns, n))
+            self._Sv = sparse.csr_matrix((self._zone_Nc[e].ravel(), (rows, cols)), shape=(ns, n))
+            self._S0 = np.bincount(zone[e], self._zone_f0[e], minlength=ns)
         else:
             sd = self.sleeper_dof
             wd = node_w[self.sleeper_node]
@@ -182,6 +190,7 @@ class RailModel:
         self.system = BeamSystem(K=K, C=C, M=M, P=np.zeros((n, 0)), switch=Switchables.concat(switch),
                                  node_y=y, node_w=node_w.astype(np.int64),
                                  f_const=f_const if np.any(f_const) else None)
+        self._ifo = fem.InternalForceOperator(self.edofs, n, self.Ke_bend + self.Kf_e, self.Cf_e, self.Me)
 
     # ---------------------------------------------------------------- outputs
     def sleeper_forces(self, u, v, active):
@@ -193,13 +202,18 @@ class RailModel:
             wd = self.node_w[self.sleeper_node]
             sd = self.sleeper_dof
             return (self.sup.k_pad * (u[..., wd] - u[..., sd]) + self.sup.c_pad * (v[..., wd] - v[..., sd]))
-        ue, ve = u[..., self.edofs], v[..., self.edofs]
-        fe = (np.einsum("ea,...ea->...e", self._zone_Nk, ue) - self._zone_f0
-              + np.einsum("ea,...ea->...e", self._zone_Nc, ve))
-        on = np.ones(fe.shape, bool)
+        lead = u.shape[:-1]
+        U, Vv = u.reshape(-1, u.shape[-1]), v.reshape(-1, u.shape[-1])
+        F = (self._Su @ U.T + self._Sv @ Vv.T).T - self._S0
+        F = F.reshape(lead + (self.n_sleepers,))
         if len(self.switch_elem):
-            on[..., self.switch_elem] = np.asarray(active, bool)
-        return np.where(on, fe, 0.0) @ self._zone_sum
+            # unilateral zone elements: (k∫N)·u_e - kδh + (c∫N)·v_e while in contact
+            se = self.switch_elem
+            ue, ve = u[..., self.edofs[se]], v[..., self.edofs[se]]
+            fz = (np.einsum("ea,...ea->...e", self._zone_Nk[se], ue) - self._zone_f0[se]
+                  + np.einsum("ea,...ea->...e", self._zone_Nc[se], ve)) * np.asarray(active, bool)
+            F = F + fz @ self._zone_sum[se]
+        return F
 
     def ballast_forces(self, u, v, active):
         """Force carried by each sleeper's ballast (N); continuous: equals the rail-seat force."""
@@ -231,19 +245,19 @@ class RailModel:
         return out.reshape(np.shape(wheel_y)[:-1] + out.shape[1:]) if np.ndim(wheel_y) > 1 else out[0]
 
     def internal_forces(self, u, v=None, a=None, active=None, wheel_y=None, wheel_Q=None):
-        """Rail bending moment M (N m, sagging positive) and shear V (N) at the nodes."""
+        """Rail bending moment M (N m, sagging positive) and shear V (N) at the nodes, for states
+        (..., n) with the wheels at ``wheel_y`` (..., n_wheels) carrying ``wheel_Q`` (N)."""
         u = np.asarray(u)
-        Ke = self.Ke_bend + self.Kf_e
-        Ce = self.Cf_e
-        fe = np.broadcast_to(self.fe_const, u.shape[:-1] + self.fe_const.shape).copy()
-        if len(self.switch_elem) and active is not None:
-            act = np.asarray(active, bool)
-            sw = self.system.switch
-            Ke = np.broadcast_to(Ke, u.shape[:-1] + Ke.shape).copy()
-            Ce = np.broadcast_to(Ce, u.shape[:-1] + Ce.shape).copy()
-            Ke[..., self.switch_elem, :, :] += sw.K * act[..., None, None]
-            Ce[..., self.switch_elem, :, :] += sw.C * act[..., None, None]
-            fe[..., self.switch_elem, :] += sw.f0 * act[..., None]
+        point = None
         if wheel_y is not None:
-            fe = fe + self.wheel_element_loads(wheel_y, wheel_Q)
-        return fem.nodal_internal_forces(self.edofs, Ke, fe, u, v, Ce, a, self.Me)
+            wy = np.asarray(wheel_y, float)
+            Q = np.broadcast_to(np.asarray(wheel_Q, float), wy.shape)
+            e = np.clip(np.searchsorted(self.node_y, wy, side="right") - 1, 0, len(self.h) - 1)
+            inside = (wy >= self.node_y[0]) & (wy <= self.node_y[-1])
+            point = (e, fem.shape_values((wy - self.node_y[e]) / self.h[e], self.h[e]) * (Q * inside)[..., None])
+        M, V = self._ifo.apply(u, v, a, fe=self.fe_const if np.any(self.fe_const) else None, point=point)
+        if len(self.switch_elem) and active is not None:
+            vv = np.zeros_like(u) if v is None else v
+            f = -self.system.switch.forces(u, vv, active)
+            self._ifo.subtract_loads(M, V, np.broadcast_to(self.switch_elem, f.shape[:-1]), f)
+        return M, V

@@ -194,16 +194,44 @@ class NewmarkSolver:
                                             self.max_iter, max(1, int(out_every)), U, V, A, act)
             result = (U, V, A, act) if rec else None
         else:
-            if record is not None:
-                raise ValueError("recording is only implemented for a single load case")
-            ch, un = kernels.newmark_block(int(nsteps), self.dt, self.beta, self.gamma, self.t,
-                                           sys.K, sys.C, sys.M, self.Kb, self.L, self.D,
-                                           sw.dofs, sw.K, sw.C, sw.f0, sw.g, sw.g0, self.active,
-                                           self.u, self.v, self.a, np.ascontiguousarray(P), H0, H1,
-                                           sys.node_y, sys.node_w, wy0, float(wheel_speed), wQ,
-                                           self.max_iter)
+            Hh = np.stack([H0, H1])
+            nout = 1 if record else 0
+            U = np.empty((nout, sys.n, m))
+            ch, un = 0, 0
+            kernels.newmark_multi(int(nsteps), 1, self.dt, self.beta, self.gamma, sys.C, sys.M,
+                                  self.L, self.D, self.u, self.v, self.a, np.ascontiguousarray(P),
+                                  Hh, U, U[:0], U[:0])
             result = None
         self.changes += ch
         self.unsettled += un
         self.t += nsteps * self.dt
         return result
+
+    def run_history(self, every, H, record=("u", "v", "a")):
+        """Linear multi-case run over a load history: H (nout + 1, r, m) amplitudes of the fixed
+        patterns at the output steps (row 0 = now), ``every`` internal steps per output step.
+        Returns dict of recorded states per output step, each (nout, m, n)."""
+        sys = self.sys
+        if sys.switch.count:
+            raise ValueError("run_history is for linear systems (no unilateral supports)")
+        H = np.asarray(H, float)
+        nout, m = H.shape[0] - 1, self.u.shape[1]
+        P = sys.P
+        if sys.f_const is not None:
+            P = np.column_stack([P, sys.f_const])
+            H = np.concatenate([H, np.ones((H.shape[0], 1, m))], axis=1)
+        out = {k: np.empty((nout if k in record else 0, m, sys.n)) for k in ("u", "v", "a")}
+        P = np.ascontiguousarray(P)
+        if m <= 4:      # few cases: column by column with contiguous 1-D state is faster
+            for c in range(m):
+                u, v, a = (np.ascontiguousarray(x[:, c]) for x in (self.u, self.v, self.a))
+                kernels.newmark_hist1(int(every), nout, self.dt, self.beta, self.gamma, sys.C, sys.M,
+                                      self.L, self.D, u, v, a, P, np.ascontiguousarray(H[:, :, c]),
+                                      out["u"][:, c], out["v"][:, c], out["a"][:, c])
+                self.u[:, c], self.v[:, c], self.a[:, c] = u, v, a
+        else:
+            kernels.newmark_multi(int(every), nout, self.dt, self.beta, self.gamma, sys.C, sys.M,
+                                  self.L, self.D, self.u, self.v, self.a, P,
+                                  np.ascontiguousarray(H), out["u"], out["v"], out["a"])
+        self.t += nout * every * self.dt
+        return {k: x for k, x in out.items() if k in record}

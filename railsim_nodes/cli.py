@@ -1,0 +1,61 @@
+"""``railsim`` command line: ``railsim batch SCENARIO --out DIR [--set key=value ...]``."""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+# Everything this project starts keeps DDS on this machine unless the user opts in explicitly.
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+
+def _batch(args):
+    from .physics.batch import Progress, run_batch, write_outputs
+    from .physics.config import ConfigError, load_scenario
+    try:
+        sc = load_scenario(args.scenario, args.set)
+    except ConfigError as e:
+        print(f"railsim: {len(e.problems)} problem(s) in the configuration:", file=sys.stderr)
+        for p in e.problems:
+            print(f"  {p}", file=sys.stderr)
+        return 2
+    prog = Progress(None if args.quiet else sys.stderr)
+    prog.info(f"scenario {sc.name}: {sc.n_output} output steps of {sc.output_dt * 1e3:g} ms, "
+              f"rail {sc.rail_solver['methods']}, sleepers {sc.sleeper_solver['types']} x {sc.sleeper_solver['methods']}")
+    arrays, summary = run_batch(sc, prog)
+    write_outputs(arrays, summary, Path(args.out), figures=not args.no_figures, progress=prog)
+    if not args.quiet:
+        _print_table(summary)
+    return 0
+
+
+def _print_table(summary):
+    print("method     peak sleeper force [kN]   difference [%]   run time [s]")
+    for r in summary.get("method_comparison", []):
+        print(f"{r['method']:<10} {r['peak_sleeper_force_N'] / 1e3:>23.3f} {r['difference_pct']:>16.2f} {r['run_time_s']:>14.3f}")
+    comp = summary.get("sleeper_type_comparison")
+    if comp:
+        print("sleeper type   mean p [kPa]   peak p [kPa]   dp_max [kPa]")
+        for r in comp:
+            print(f"{r['type']:<14} {r['mean_pressure_Pa'] / 1e3:>12.2f} {r['peak_pressure_Pa'] / 1e3:>14.2f} {r['dp_max_Pa'] / 1e3:>14.2f}")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="railsim", description="Railway sleeper dynamics")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    b = sub.add_parser("batch", help="run a scenario in-process (no ROS) and write results")
+    b.add_argument("scenario", help="scenario YAML file, or the name of a built-in scenario (e.g. default)")
+    b.add_argument("--out", required=True, help="output folder")
+    b.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario value, e.g. --set vehicle.speed=40 (repeatable)")
+    b.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    b.add_argument("--quiet", action="store_true", help="no progress or table output")
+    args = ap.parse_args(argv)
+    if args.cmd == "batch":
+        return _batch(args)
+    return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,187 @@
+"""In-process batch study of a scenario (no ROS): rail (static and/or dynamic), the watched
+sleepers of every compared type (static and/or dynamic), analysis, summary and arrays."""
+from __future__ import annotations
+
+import json
+import resource
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import analysis
+from .config import Scenario
+from .solvers import rail_model, run_rail, run_sleepers, sleeper_model
+
+
+class Progress:
+    """Prints stage progress lines to a stream (``None``: silent)."""
+
+    def __init__(self, stream=None):
+        self.stream = stream
+        self._last = {}
+
+    def stage(self, name):
+        def cb(done, total):
+            if self.stream is None or total <= 0:
+                return
+            pct = int(100 * done / total)
+            step = pct // 25
+            if self._last.get(name, -1) < step:
+                self._last[name] = step
+                print(f"[railsim] {name}: {pct:3d}% ({done}/{total} steps)", file=self.stream, flush=True)
+        return cb
+
+    def info(self, msg):
+        if self.stream is not None:
+            print(f"[railsim] {msg}", file=self.stream, flush=True)
+
+
+def run_batch(sc: Scenario, progress: Progress | None = None):
+    """Run the scenario. Returns (arrays: dict name -> ndarray, summary: dict)."""
+    progress = progress or Progress()
+    timings = {}
+    t0 = time.perf_counter()
+    model = rail_model(sc)
+    timings["rail_setup"] = time.perf_counter() - t0
+    rail = {}
+    for m in sc.rail_solver["methods"]:
+        t1 = time.perf_counter()
+        rail[m] = run_rail(sc, m, model, progress.stage(f"rail {m}"))
+        timings[f"rail_{m}"] = time.perf_counter() - t1
+        progress.info(f"rail {m}: done in {timings[f'rail_{m}']:.3f} s")
+    t1 = time.perf_counter()
+    dist = analysis.axle_load_distribution(model, float(sc.vehicle.wheel_loads.max()))
+    timings["axle_load_distribution"] = time.perf_counter() - t1
+    feed = rail[sc.rail_solver["feeds_sleepers"]]
+    watched = list(sc.sleeper_solver["watched"])
+    t = feed["t"]
+    sleepers = {}
+    if watched:
+        Fw = feed["sleeper_force"][:, watched]            # same force at both rail seats
+        forces = np.stack([Fw, Fw], axis=1)               # (nt+1, 2, m)
+        for tn in sc.sleeper_solver["types"]:
+            t1 = time.perf_counter()
+            smodel = sleeper_model(sc, tn)
+            timings[f"sleeper_setup_{tn}"] = time.perf_counter() - t1
+            sleepers[tn] = {}
+            for m in sc.sleeper_solver["methods"]:
+                t1 = time.perf_counter()
+                sleepers[tn][m] = run_sleepers(sc, tn, m, forces, smodel, progress.stage(f"sleeper {tn} {m}"))
+                timings[f"sleeper_{tn}_{m}"] = time.perf_counter() - t1
+                progress.info(f"sleeper {tn} {m}: done in {timings[f'sleeper_{tn}_{m}']:.3f} s")
+    t1 = time.perf_counter()
+    arrays, summary = _collect(sc, model, rail, dist, sleepers, watched)
+    timings["analysis"] = time.perf_counter() - t1
+    timings["total"] = time.perf_counter() - t0
+    summary["timings_s"] = timings
+    summary["peak_rss_MiB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return arrays, summary
+
+
+def _collect(sc, model, rail, dist, sleepers, watched):
+    arrays = {"t": next(iter(rail.values()))["t"], "wheel_y": next(iter(rail.values()))["wheel_y"],
+              "rail_node_y": model.node_y, "sleeper_positions": model.sup.y,
+              "watched": np.array(watched, int),
+              "axle_load_distribution_force_N": dist["force_N"],
+              "axle_load_distribution_pct": dist["relative_pct"]}
+    rail_sum = {}
+    peaks = {}
+    for m, r in rail.items():
+        for k in ("sleeper_force", "ballast_force", "rail_deflection", "rail_moment", "rail_deflection_at_sleepers"):
+            arrays[f"rail_{m}_{k}"] = r[k]
+        F = r["sleeper_force"]
+        jmax = int(np.unravel_index(np.argmax(F), F.shape)[1])
+        pw = float(F[:, watched].max()) if watched else float(F.max())
+        peaks[m] = pw
+        rail_sum[m] = {"peak_sleeper_force_N": float(F.max()), "peak_sleeper_id": jmax,
+                       "peak_watched_sleeper_force_N": pw,
+                       "peak_relative_to_wheel_load_pct": 100 * pw / float(sc.vehicle.wheel_loads.max()),
+                       "max_rail_deflection_m": float(r["rail_deflection"].max()),
+                       "max_rail_moment_Nm": float(r["rail_moment"].max()),
+                       "min_support_force_N": float(F.min()),
+                       "unsettled_contact_steps": int(r["unsettled"])}
+    summary = {
+        "scenario": sc.name, "scenario_file": sc.file,
+        "settings": {"track": {k: v for k, v in sc.track.items()}, "vehicle": {
+            "name": sc.vehicle.name, "speed_m_s": sc.vehicle.speed, "start_position_m": sc.vehicle.start_position,
+            "axle_offsets_m": sc.vehicle.axle_offsets.tolist(), "wheel_loads_N": sc.vehicle.wheel_loads.tolist()},
+            "run": sc.run, "rail": sc.rail_solver, "sleepers": sc.sleeper_solver,
+            "n_output_steps": sc.n_output, "output_dt_s": sc.output_dt},
+        "rail": rail_sum,
+        "axle_load_distribution": {"wheel_load_N": dist["wheel_load_N"], "load_over_sleeper": dist["sleeper"],
+                                   "force_N": dist["force_N"].tolist(), "relative_pct": dist["relative_pct"].tolist()},
+    }
+    times = {}
+    comp = analysis.method_comparison(peaks, times)
+    summary["method_comparison"] = comp
+    if "static" in peaks and "dynamic" in peaks:
+        summary["relative_difference_pct"] = {
+            "static_vs_dynamic_peak_sleeper_force": 100 * (peaks["static"] - peaks["dynamic"]) / peaks["dynamic"]}
+    ssum = {}
+    t = arrays["t"]
+    for tn, by_m in sleepers.items():
+        ssum[tn] = {}
+        for m, res in by_m.items():
+            per = analysis.sleeper_summary(res, t)
+            ssum[tn][m] = {**analysis.type_summary(per), "per_sleeper": dict(zip(map(str, watched), per))}
+            pre = f"sleeper_{tn}_{m}_"
+            for k in ("w", "p", "M", "V", "p_mean", "dp"):
+                arrays[pre + k] = res[k]
+            arrays[pre + "p_envelope"] = analysis.envelope(res["p"])
+            arrays[pre + "p_mean_free"] = analysis.mean_free(res["p"], res["p_mean"])
+            arrays[f"sleeper_{tn}_y"] = res["y"]
+            arrays[f"sleeper_{tn}_rail_seats"] = np.array(sc.sleeper_types[tn].rail_seats)
+    summary["sleepers"] = ssum
+    if len(sleepers) >= 2:
+        m = sc.sleeper_solver["methods"][-1]
+        summary["sleeper_type_comparison"] = [
+            {"type": tn, "method": m, "bearing_area_m2": sc.sleeper_types[tn].bearing_area(),
+             "mass_kg": sc.sleeper_types[tn].mass(),
+             "mean_pressure_Pa": ssum[tn][m]["mean_pressure_Pa"], "peak_pressure_Pa": ssum[tn][m]["peak_pressure_Pa"],
+             "dp_max_Pa": ssum[tn][m]["dp_max_Pa"]} for tn in sleepers]
+    if sleepers:
+        tn0 = next(iter(sleepers))
+        if "static" in sleepers[tn0] and "dynamic" in sleepers[tn0]:
+            summary["sleeper_method_comparison"] = {
+                tn: {"peak_pressure_static_Pa": s["static"]["peak_pressure_Pa"],
+                     "peak_pressure_dynamic_Pa": s["dynamic"]["peak_pressure_Pa"],
+                     "difference_pct": 100 * (s["static"]["peak_pressure_Pa"] - s["dynamic"]["peak_pressure_Pa"])
+                     / s["dynamic"]["peak_pressure_Pa"]} for tn, s in ssum.items()}
+    return arrays, summary
+
+
+def finish_summary(summary):
+    """Fill the run times of the method comparison from the timings."""
+    tim = summary.get("timings_s", {})
+    for row in summary.get("method_comparison", []):
+        row["run_time_s"] = tim.get(f"rail_{row['method']}", float("nan"))
+    return summary
+
+
+def write_outputs(arrays, summary, out: Path, figures=True, progress: Progress | None = None):
+    """Write summary.json, results.npz and (optionally) the PNG figures into ``out``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    finish_summary(summary)
+    np.savez_compressed(out / "results.npz", **arrays)
+    written = ["summary.json", "results.npz"]
+    if figures:
+        from . import figures as figs
+        t1 = time.perf_counter()
+        written += figs.write_all(arrays, summary, out)
+        summary["timings_s"]["figures"] = time.perf_counter() - t1
+    summary["files"] = written
+    with open(out / "summary.json", "w") as fh:
+        json.dump(summary, fh, indent=2, default=_json_default)
+    if progress:
+        progress.info(f"wrote {', '.join(written)} to {out}")
+    return written
+
+
+def _json_default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    raise TypeError(type(o))

@@ -1,0 +1,137 @@
+"""PNG figures of a batch (or recorded) run, matching the seed paper's figures. Input: the arrays
+and summary written by :mod:`batch` (also readable back from results.npz)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+KN, KPA, MM = 1e-3, 1e-3, 1e3
+
+
+def _save(fig, out, name):
+    fig.tight_layout()
+    fig.savefig(Path(out) / name, dpi=110)
+    plt.close(fig)
+    return name
+
+
+def axle_load_distribution(arrays, summary, out):
+    d = summary["axle_load_distribution"]
+    F = np.asarray(d["force_N"])
+    j0 = d["load_over_sleeper"]
+    ids = np.arange(len(F)) - j0
+    sel = np.abs(ids) <= 6
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    ax[0].bar(ids[sel], F[sel] * KN, color="tab:blue")
+    ax[0].set(xlabel="sleeper relative to the loaded one", ylabel="rail-seat force [kN]",
+              title=f"Static distribution of a {d['wheel_load_N'] * KN:.1f} kN wheel load")
+    ax[1].bar(ids[sel], np.asarray(d["relative_pct"])[sel], color="tab:orange")
+    for x, v in zip(ids[sel], np.asarray(d["relative_pct"])[sel]):
+        ax[1].annotate(f"{v:.1f}", (x, v), ha="center", va="bottom", fontsize=8)
+    ax[1].set(xlabel="sleeper relative to the loaded one", ylabel="share of wheel load [%]",
+              title="Relative axle-load distribution")
+    return _save(fig, out, "axle_load_distribution.png")
+
+
+def sleeper_force_time(arrays, summary, out):
+    t = arrays["t"]
+    watched = arrays["watched"]
+    j = int(watched[len(watched) // 2]) if len(watched) else int(len(arrays["sleeper_positions"]) // 2)
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    for m, style in (("static", "--"), ("dynamic", "-")):
+        k = f"rail_{m}_sleeper_force"
+        if k in arrays:
+            F = arrays[k][:, j]
+            ax.plot(t, F * KN, style, label=f"{m} beam (peak {F.max() * KN:.2f} kN)")
+    ax.set(xlabel="time [s]", ylabel="rail-seat force [kN]", title=f"Force on sleeper {j} by method")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return _save(fig, out, "sleeper_force_time.png")
+
+
+def _types(arrays):
+    return sorted({k.split("_")[1] for k in arrays if k.startswith("sleeper_") and k.endswith("_y")
+                   and not k.startswith("sleeper_positions")})
+
+
+def _method(arrays, tn):
+    for m in ("dynamic", "static"):
+        if f"sleeper_{tn}_{m}_p" in arrays:
+            return m
+    return None
+
+
+def snapshots(arrays, summary, out):
+    types = _types(arrays)
+    fig, ax = plt.subplots(2, max(1, len(types)), figsize=(6 * max(1, len(types)), 7), squeeze=False)
+    for c, tn in enumerate(types):
+        m = _method(arrays, tn)
+        y = arrays[f"sleeper_{tn}_y"]
+        p = arrays[f"sleeper_{tn}_{m}_p"][:, 0]
+        w = arrays[f"sleeper_{tn}_{m}_w"][:, 0]
+        kpk = int(np.argmax(p.max(axis=1)))
+        t = arrays["t"]
+        for k in sorted({max(0, kpk - 60), max(0, kpk - 25), kpk, min(len(t) - 1, kpk + 25)}):
+            ax[0, c].plot(y, w[k] * MM, label=f"t = {t[k]:.3f} s")
+            ax[1, c].plot(y, p[k] * KPA, label=f"t = {t[k]:.3f} s")
+        for r in arrays[f"sleeper_{tn}_rail_seats"]:
+            for a in ax[:, c]:
+                a.axvline(r, color="k", lw=0.8, ls=":")
+        ax[0, c].set(ylabel="deflection [mm]", title=f"{tn} sleeper ({m}), sleeper {int(arrays['watched'][0])}")
+        ax[0, c].invert_yaxis()
+        ax[1, c].set(xlabel="y along the sleeper [m]", ylabel="ballast pressure [kPa]")
+        for a in ax[:, c]:
+            a.grid(alpha=0.3)
+            a.legend(fontsize=8)
+    return _save(fig, out, "sleeper_snapshots.png")
+
+
+def mean_free_map(arrays, summary, out):
+    types = _types(arrays)
+    fig, ax = plt.subplots(1, max(1, len(types)), figsize=(6 * max(1, len(types)), 4.8), squeeze=False)
+    t = arrays["t"]
+    for c, tn in enumerate(types):
+        m = _method(arrays, tn)
+        y = arrays[f"sleeper_{tn}_y"]
+        pmf = arrays[f"sleeper_{tn}_{m}_p_mean_free"][:, 0] * KPA
+        lim = np.abs(pmf).max() or 1.0
+        im = ax[0, c].pcolormesh(y, t, pmf, cmap="RdBu_r", vmin=-lim, vmax=lim, shading="auto")
+        for r in arrays[f"sleeper_{tn}_rail_seats"]:
+            ax[0, c].axvline(r, color="k", lw=1.2, ls="--")
+        ax[0, c].set(xlabel="y along the sleeper [m]", ylabel="time [s]",
+                     title=f"Mean-free pressure, {tn} sleeper ({m})")
+        fig.colorbar(im, ax=ax[0, c], label="p - p_mean [kPa]")
+    return _save(fig, out, "mean_free_pressure_map.png")
+
+
+def type_comparison(arrays, summary, out):
+    types = _types(arrays)
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
+    for tn in types:
+        m = _method(arrays, tn)
+        y = arrays[f"sleeper_{tn}_y"]
+        env = arrays[f"sleeper_{tn}_{m}_p_envelope"].max(axis=0)
+        ax[0].plot(y, env * KPA, label=f"{tn} (max {env.max() * KPA:.1f} kPa)")
+        p = arrays[f"sleeper_{tn}_{m}_p"][:, 0]
+        k = int(np.argmax(p.max(axis=1)))
+        pmf = arrays[f"sleeper_{tn}_{m}_p_mean_free"][k, 0]
+        ax[1].plot(y, pmf * KPA, label=f"{tn}, t = {arrays['t'][k]:.3f} s")
+    ax[0].set(xlabel="y along the sleeper [m]", ylabel="max pressure over time [kPa]", title="Pressure envelope")
+    ax[1].set(xlabel="y along the sleeper [m]", ylabel="p - p_mean [kPa]", title="Mean-free pressure at peak load")
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend()
+    return _save(fig, out, "sleeper_type_comparison.png")
+
+
+def write_all(arrays, summary, out):
+    names = [axle_load_distribution(arrays, summary, out), sleeper_force_time(arrays, summary, out)]
+    if _types(arrays):
+        names += [snapshots(arrays, summary, out), mean_free_map(arrays, summary, out),
+                  type_comparison(arrays, summary, out)]
+    return names

@@ -1,0 +1,198 @@
+"""Sleeper as an Euler–Bernoulli beam with properties varying along its length y (m, from the
+left end), free ends, on a Winkler bed (bed modulus C(y), N/m³, times bearing width b(y)), loaded by
+its two rail-seat forces (N, downward positive) as points or spread over the rail-seat width.
+
+Outputs along y: deflection w (m, downward positive), ballast pressure p = C (w - δ) (Pa,
+compression positive; with ``tensionless`` p ≥ 0 by an active set), bending moment M (N m, sagging
+— bottom fibre in tension — positive, M = -EI w'') and shear V = dM/dy (N).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import fem
+from .system import BeamSystem, Switchables
+
+
+def trapezoid_section(b_bottom, b_top, height):
+    """Area (m²) and second moment about the centroid (m⁴) of a trapezoidal cross-section."""
+    b1, b2, h = np.asarray(b_bottom, float), np.asarray(b_top, float), np.asarray(height, float)
+    A = (b1 + b2) / 2 * h
+    I = h**3 * (b1**2 + 4 * b1 * b2 + b2**2) / (36 * (b1 + b2))
+    return A, I
+
+
+@dataclass
+class Profile:
+    """A property along the sleeper: piecewise linear through (y, value) stations (m, SI)."""
+    y: np.ndarray
+    value: np.ndarray
+
+    @staticmethod
+    def const(v, length):
+        return Profile(np.array([0.0, length]), np.array([v, v], float))
+
+    def __call__(self, y):
+        return np.interp(y, self.y, self.value)
+
+
+@dataclass
+class SleeperSpec:
+    """Everything the sleeper beam needs, in SI units (built from a sleeper-type config)."""
+    name: str
+    length: float                      # m
+    rail_seats: tuple                  # (y_left, y_right), m from the left end
+    rail_seat_width: float             # m, width over which a rail-seat force is spread
+    E: Profile                         # Pa
+    width_bottom: Profile              # bearing width b(y), m
+    width_top: Profile                 # m
+    height: Profile                    # m
+    density: float                     # kg/m³
+    bed_modulus: Profile               # C(y), N/m³
+    bed_damping: Profile               # N s/m³ (per unit bearing area)
+    gap: Profile = None                # δ(y), m
+    EI_override: Profile | None = None  # optional direct EI(y), N m²
+    rhoA_override: Profile | None = None  # optional direct mass per length, kg/m
+    keypoints: tuple = field(default_factory=tuple)
+
+    def section(self, y):
+        A, I = trapezoid_section(self.width_bottom(y), self.width_top(y), self.height(y))
+        EI = self.E(y) * I if self.EI_override is None else self.EI_override(y)
+        rhoA = self.density * A if self.rhoA_override is None else self.rhoA_override(y)
+        return EI, rhoA
+
+    def mass(self, n=2001):
+        y = np.linspace(0, self.length, n)
+        return float(np.trapezoid(self.section(y)[1], y))
+
+    def bearing_area(self, n=2001):
+        y = np.linspace(0, self.length, n)
+        return float(np.trapezoid(self.width_bottom(y), y))
+
+
+LOAD_MODELS = ("distributed", "point")
+
+
+class SleeperModel:
+    """Assembled sleeper beam. ``system.P`` has two columns: unit left / right rail-seat loads."""
+
+    def __init__(self, spec: SleeperSpec, element_length=0.01, load_model="distributed",
+                 tensionless=False):
+        if load_model not in LOAD_MODELS:
+            raise ValueError(f"load_model must be one of {LOAD_MODELS}, got {load_model!r}")
+        self.spec, self.load_model, self.tensionless = spec, load_model, tensionless
+        L = spec.length
+        ws = spec.rail_seat_width
+        kp = [0.0, L, *spec.rail_seats, *spec.keypoints, *spec.width_bottom.y, *spec.height.y]
+        if load_model == "distributed":
+            kp += [s - ws / 2 for s in spec.rail_seats] + [s + ws / 2 for s in spec.rail_seats]
+        kp = [k for k in kp if 0.0 <= k <= L]
+        y = fem.mesh_between(kp, element_length)
+        self.y = y
+        nn = len(y)
+        n = 2 * nn
+        h = np.diff(y)
+        self.h = h
+        ym = (y[1:] + y[:-1]) / 2
+        EI, rhoA = spec.section(ym)
+        b = spec.width_bottom(ym)
+        Cb = spec.bed_modulus(ym)
+        kb = Cb * b
+        cb = spec.bed_damping(ym) * b
+        gap = spec.gap(ym) if spec.gap is not None else np.zeros_like(ym)
+        self.node_w = np.arange(nn, dtype=np.int64) * 2
+        self.edofs = fem.element_dofs_from_nodes(self.node_w)
+        asm = fem.BandAssembler(n, 3)
+        self.Ke_bend = fem.bending_stiffness(EI, h)
+        self.Me = fem.consistent_mass(rhoA, h)
+        Kf = fem.consistent_mass(kb, h)
+        Cf = fem.consistent_mass(cb, h)
+        Nint = fem.shape_integral(h)
+        f0 = (kb * gap)[:, None] * Nint
+        self._kN = kb[:, None] * Nint
+        self._k0 = kb * gap * h
+        K, C, M = asm.zeros(), asm.zeros(), asm.zeros()
+        asm.add(K, self.edofs, self.Ke_bend)
+        asm.add(M, self.edofs, self.Me)
+        ne = len(h)
+        self.Kf_e, self.Cf_e, self.fe_gap = Kf, Cf, f0
+        if tensionless:
+            gvec = np.zeros((ne, 4))
+            gvec[:, 0], gvec[:, 1], gvec[:, 2], gvec[:, 3] = 0.5, h / 8, 0.5, -h / 8
+            switch = Switchables(self.edofs.astype(np.int64), Kf, Cf, f0, gvec, gap.copy())
+            f_const = None
+        else:
+            asm.add(K, self.edofs, Kf)
+            asm.add(C, self.edofs, Cf)
+            switch = Switchables()
+            f_const = np.zeros(n)
+            np.add.at(f_const, self.edofs, f0)
+            if not np.any(f_const):
+                f_const = None
+        # rail-seat load patterns
+        P = np.zeros((n, 2))
+        self.Pe = np.zeros((ne, 4, 2))      # element loads per unit rail-seat force (distributed)
+        for c, ys in enumerate(spec.rail_seats):
+            if load_model == "point":
+                P[self.node_w[np.argmin(abs(y - ys))], c] = 1.0
+            else:
+                lo, hi = ys - ws / 2, ys + ws / 2
+                inside = (ym > lo) & (ym < hi)
+                pe = Nint[inside] / ws
+                self.Pe[inside, :, c] = pe
+                np.add.at(P[:, c], self.edofs[inside], pe)
+        self.system = BeamSystem(K=K, C=C, M=M, P=P, switch=switch, node_y=y, node_w=self.node_w,
+                                 f_const=f_const)
+        # nodal values for pressure output
+        self.C_node = spec.bed_modulus(y)
+        self.gap_node = spec.gap(y) if spec.gap is not None else np.zeros(nn)
+        self.b_node = spec.width_bottom(y)
+        self.bearing_area = float(np.trapezoid(self.b_node, y))
+
+    # ---------------------------------------------------------------- outputs
+    def deflection(self, u):
+        return np.asarray(u)[..., self.node_w]
+
+    def pressure(self, u):
+        """Ballast pressure at the nodes, Pa (compression positive)."""
+        p = self.C_node * (self.deflection(u) - self.gap_node)
+        return np.maximum(p, 0.0) if self.tensionless else p
+
+    def bearing_force(self, u, active=None):
+        """Total bed reaction ∫ C b (w - δ) dy (N), consistent with the element integration."""
+        fe = np.einsum("ea,...ea->...e", self._kN, np.asarray(u)[..., self.edofs]) - self._k0
+        if self.tensionless and active is not None:
+            fe = fe * np.asarray(active, bool)
+        return fe.sum(axis=-1)
+
+    def internal_forces(self, u, v=None, a=None, active=None, h=None):
+        """Bending moment and shear at the nodes for state(s) u (..., n) and rail-seat force
+        amplitudes h (..., 2); ``active`` (..., n_elements) for a tensionless bed."""
+        u = np.asarray(u)
+        if not hasattr(self, "_ifo"):
+            Kf = None if self.tensionless else self.Kf_e
+            self._ifo = fem.InternalForceOperator(self.edofs, self.system.n,
+                                                  self.Ke_bend if Kf is None else self.Ke_bend + Kf,
+                                                  None if self.tensionless else self.Cf_e, self.Me)
+        hh = None if h is None else np.asarray(h, float)
+        if self.tensionless:
+            M, V = self._ifo.apply(u, v, a, patterns=self.Pe, h=hh)
+            act = np.ones(u.shape[:-1] + (len(self.h),), bool) if active is None else np.asarray(active, bool)
+            vv = np.zeros_like(u) if v is None else v
+            f = -self.system.switch.forces(u, vv, act)
+            self._ifo.subtract_loads(M, V, np.broadcast_to(np.arange(len(self.h)), f.shape[:-1]), f)
+            return M, V
+        return self._ifo.apply(u, v, a, fe=self.fe_gap if np.any(self.fe_gap) else None,
+                               patterns=self.Pe, h=hh)
+
+    def response(self, u, v=None, a=None, active=None, h=None):
+        """Dict of along-sleeper results for state(s) u of shape (..., n)."""
+        w = self.deflection(u)
+        p = self.pressure(u)
+        M, V = self.internal_forces(u, v, a, active, h)
+        pb = p * self.b_node
+        mean_p = np.trapezoid(pb, self.y, axis=-1) / self.bearing_area
+        return {"w": w, "p": p, "M": M, "V": V, "p_mean": mean_p,
+                "dp": p.max(axis=-1) - p.min(axis=-1)}
