@@ -24,4 +24,6 @@ if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   "${UV[@]}" --no-deps -e .
   echo "$want" > "$stamp"
 fi
+
+"$VENV/bin/python" -m railsim_nodes.physics.warmup
 echo "[setup] ready: $VENV"

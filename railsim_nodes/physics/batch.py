@@ -83,6 +83,7 @@ def _collect(sc, model, rail, dist, sleepers, watched):
     arrays = {"t": next(iter(rail.values()))["t"], "wheel_y": next(iter(rail.values()))["wheel_y"],
               "rail_node_y": model.node_y, "sleeper_positions": model.sup.y,
               "watched": np.array(watched, int),
+              "sleeper_types": np.array(list(sleepers), dtype=str),
               "axle_load_distribution_force_N": dist["force_N"],
               "axle_load_distribution_pct": dist["relative_pct"]}
     rail_sum = {}

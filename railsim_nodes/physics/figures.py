@@ -55,8 +55,8 @@ def sleeper_force_time(arrays, summary, out):
 
 
 def _types(arrays):
-    return sorted({k.split("_")[1] for k in arrays if k.startswith("sleeper_") and k.endswith("_y")
-                   and not k.startswith("sleeper_positions")})
+    """Sleeper types present in the arrays, in the scenario's order."""
+    return [str(t) for t in arrays.get("sleeper_types", [])]
 
 
 def _method(arrays, tn):
