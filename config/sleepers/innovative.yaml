@@ -6,7 +6,7 @@ length: 2.6                 # m
 rail_seats: [0.55, 2.05]    # m
 rail_seat_width: 0.15       # m
 youngs_modulus: 40.0e9      # Pa
-density: 2400.0             # kg/m^3
+density: 2500.0             # kg/m^3
 section:
   y:            [0.0,   0.55,  0.95,  1.30,  1.65,  2.05,  2.6]
   width_bottom: [0.420, 0.420, 0.380, 0.360, 0.380, 0.420, 0.420]   # m

@@ -7,7 +7,7 @@ length: 2.6                 # m
 rail_seats: [0.55, 2.05]    # m from the left end (rail-seat centres 1.5 m apart)
 rail_seat_width: 0.15       # m, width over which a rail-seat force is spread
 youngs_modulus: 38.0e9      # Pa
-density: 2400.0             # kg/m^3 (prestressed concrete incl. steel)
+density: 2500.0             # kg/m^3 (prestressed concrete incl. prestressing steel)
 section:
   y:            [0.0,   0.55,  0.95,  1.30,  1.65,  2.05,  2.6]
   width_bottom: [0.300, 0.300, 0.260, 0.250, 0.260, 0.300, 0.300]   # m
