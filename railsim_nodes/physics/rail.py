@@ -26,8 +26,14 @@ from .system import BeamSystem, Switchables
 
 @dataclass
 class RailSection:
-    EI: float                 # bending stiffness, N m²
-    mass_per_length: float    # kg/m
+    """Rail bending stiffness EI (N m²) and mass per length (kg/m): numbers, or callables of the
+    position y along the track (m) for a rail whose properties vary (e.g. a joint, a transition)."""
+    EI: object
+    mass_per_length: object
+
+    def at(self, y):
+        f = lambda x: np.asarray(x(y) if callable(x) else np.full(np.shape(y), x), float)  # noqa: E731
+        return f(self.EI), f(self.mass_per_length)
 
 
 @dataclass
@@ -108,8 +114,9 @@ class RailModel:
         self.h = h
         self.edofs = fem.element_dofs_from_nodes(node_w)
         ne = len(h)
-        self.Ke_bend = fem.bending_stiffness(np.full(ne, section.EI), h)
-        self.Me = fem.consistent_mass(np.full(ne, section.mass_per_length), h)
+        EI_e, mu_e = section.at((y[1:] + y[:-1]) / 2)
+        self.Ke_bend = fem.bending_stiffness(EI_e, h)
+        self.Me = fem.consistent_mass(mu_e, h)
         K, C, M = asm.zeros(), asm.zeros(), asm.zeros()
         asm.add(K, self.edofs, self.Ke_bend)
         asm.add(M, self.edofs, self.Me)
