@@ -1,0 +1,10 @@
+# Rail state at one output step (published by rail_beam_solver).
+std_msgs/Header header        # stamp: simulated time of this step
+uint64 step                   # output step index
+string source                 # producing node and method
+float64[] y                   # m, positions along the track of the values below (rail nodes)
+float64[] deflection          # m, downward positive (left rail; the right rail is identical
+                              #   unless the wheel loads differ, then see deflection_right)
+float64[] moment              # N m, sagging positive (M = -EI w'')
+float64[] deflection_right    # m, right rail; empty when equal to the left rail
+float64[] deflection_at_sleepers  # m, left rail deflection at every sleeper

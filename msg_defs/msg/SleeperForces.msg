@@ -1,0 +1,8 @@
+# Rail-seat forces on the sleepers at one output step (published by rail_beam_solver).
+std_msgs/Header header        # stamp: simulated time of this step
+uint64 step                   # output step index (same as the AxleLoads step it answers)
+string source                 # producing node and method, e.g. "rail_beam_solver/dynamic"
+uint32[] sleeper_id           # sleeper ids (0 = first sleeper along +y)
+float64[] position            # m, sleeper positions along the track
+float64[] force_left          # N, compression positive, left rail seat
+float64[] force_right         # N, compression positive, right rail seat
