@@ -15,15 +15,15 @@ def share(sub, pattern):
 
 
 # Console scripts: the `railsim` CLI plus one executable per ROS node (added by the node-graph work).
-CONSOLE_SCRIPTS = [
-    "railsim = railsim_nodes.cli:main",
-]
+NODES = ["axle_load_source", "rail_beam_solver", "sleeper_solver"]
+CONSOLE_SCRIPTS = ["railsim = railsim_nodes.cli:main"] + [
+    f"{n} = railsim_nodes.nodes.{n}:main" for n in NODES]
 
 setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["tests", "tests.*", "bench", "bench.*"]),
-    package_data={PACKAGE: ["data/*"]},
+    package_data={f"{PACKAGE}.nodes": ["fastdds_profile.xml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),

@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/RailState.msg"
   "msg/SleeperResponse.msg"
   "msg/StepAck.msg"
+  "msg/RunStatus.msg"
   DEPENDENCIES std_msgs builtin_interfaces
 )
 

@@ -59,10 +59,13 @@ def shape_values(xi, h):
 
 def partial_shape_integral(h, xa, xb):
     """∫ N dy over the part ξ ∈ [xa, xb] of elements of length h (for loads spread over a width)."""
+    h = np.asarray(h, float)
+
     def prim(x):
+        x = np.broadcast_to(np.asarray(x, float), np.broadcast_shapes(np.shape(x), h.shape))
         return np.stack([x - x**3 + x**4 / 2, h * (x**2 / 2 - 2 * x**3 / 3 + x**4 / 4),
                          x**3 - x**4 / 2, h * (x**4 / 4 - x**3 / 3)], axis=-1)
-    return (prim(np.asarray(xb, float)) - prim(np.asarray(xa, float))) * np.asarray(h, float)[..., None]
+    return (prim(xb) - prim(xa)) * h[..., None]
 
 
 def mesh_between(keypoints, max_h, tol=1e-9):

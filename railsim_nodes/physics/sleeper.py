@@ -85,7 +85,14 @@ class SleeperModel:
         self.spec, self.load_model, self.tensionless = spec, load_model, tensionless
         L = spec.length
         ws = spec.rail_seat_width
-        kp = [0.0, L, *spec.rail_seats, *spec.keypoints, *spec.width_bottom.y, *spec.height.y]
+        kp = [0.0, L, *spec.rail_seats, *spec.keypoints]
+        # every station of every property table is a node, so that kinks/jumps of the section,
+        # the bed or the gap never fall inside an element (whose properties are sampled at its
+        # midpoint)
+        for prof in (spec.E, spec.width_bottom, spec.width_top, spec.height, spec.bed_modulus,
+                     spec.bed_damping, spec.gap, spec.EI_override, spec.rhoA_override):
+            if prof is not None:
+                kp += [float(v) for v in np.atleast_1d(prof.y)]
         if load_model == "distributed":
             kp += [s - ws / 2 for s in spec.rail_seats] + [s + ws / 2 for s in spec.rail_seats]
         kp = [k for k in kp if 0.0 <= k <= L]

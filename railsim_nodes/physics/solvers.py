@@ -78,9 +78,9 @@ class State:
 
 # ------------------------------------------------------------------------------ rail
 class RailStepper:
-    """Rail solver for one method. ``reset`` at a load configuration, then ``step`` per output
-    step with the wheel positions at the *start* of the step (m), the speed (m/s) and the wheel
-    loads (N). Static: equilibrium at the end positions. Dynamic: Newmark over the step."""
+    """Rail solver for one method. ``reset`` at a load configuration, then ``advance_to`` per
+    output step with the wheel positions at the end of the step (m), the speed (m/s) and the wheel
+    loads (N). Static: equilibrium at those positions. Dynamic: Newmark over the step."""
 
     def __init__(self, model: RailModel, method, time_step, output_every):
         if method not in ("static", "dynamic"):
@@ -99,14 +99,15 @@ class RailStepper:
             return self._nm_state()
         return self._static_state(wheel_y, wheel_Q)
 
-    def step(self, wheel_y, speed, wheel_Q) -> State:
-        """Advance one output step from the wheel positions ``wheel_y`` at the current time."""
-        dt_out = self.every * self.dt
-        self.t += dt_out
+    def advance_to(self, t, wheel_y, speed, wheel_Q) -> State:
+        """Advance one output step to time t (s), where the wheels are at ``wheel_y`` (m); they
+        moved at ``speed`` (m/s) since the previous output step."""
+        self.t = float(t)
         if self.newmark is None:
-            return self._static_state(np.asarray(wheel_y) + speed * dt_out, wheel_Q)
-        y0 = np.asarray(wheel_y, float) - speed * (self.t - dt_out)
+            return self._static_state(wheel_y, wheel_Q)
+        y0 = np.asarray(wheel_y, float) - speed * self.t
         self.newmark.advance(self.every, wheel_y0=y0, wheel_speed=speed, wheel_Q=wheel_Q)
+        self.newmark.t = self.t
         return self._nm_state()
 
     def _static_state(self, wheel_y, wheel_Q):

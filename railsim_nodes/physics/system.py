@@ -194,9 +194,15 @@ class NewmarkSolver:
                                             self.max_iter, max(1, int(out_every)), U, V, A, act)
             result = (U, V, A, act) if rec else None
         else:
+            # the multi-case kernel has neither moving loads nor recording: refuse them rather
+            # than silently dropping the wheel loads (or writing records out of bounds)
+            if record is not None:
+                raise ValueError("recording is only implemented for a single load case "
+                                 "(use run_history for several cases)")
+            if len(wy0):
+                raise ValueError("moving loads are only implemented for a single load case")
             Hh = np.stack([H0, H1])
-            nout = 1 if record else 0
-            U = np.empty((nout, sys.n, m))
+            U = np.empty((0, m, sys.n))
             ch, un = 0, 0
             kernels.newmark_multi(int(nsteps), 1, self.dt, self.beta, self.gamma, sys.C, sys.M,
                                   self.L, self.D, self.u, self.v, self.a, np.ascontiguousarray(P),

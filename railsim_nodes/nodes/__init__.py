@@ -1,0 +1,1 @@
+"""railsim ROS 2 nodes (thin rclpy wrappers around railsim_nodes.physics)."""

@@ -1,0 +1,130 @@
+"""sleeper_solver: one or a group of sleepers of one type as beams on the ballast bed
+(railsim_nodes.physics.sleeper), static or dynamic, loaded by their rail-seat forces. For every
+SleeperForces step it publishes one SleeperResponse per sleeper, then acknowledges the step.
+``method`` and ``sleeper_type`` may be changed while running: the new model starts from static
+equilibrium at the current forces.
+
+Topic in: /railsim/sleeper_forces. Topics out: /railsim/sleeper_response, /railsim/ack.
+"""
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from rclpy.parameter import Parameter
+
+from railsim_msgs.msg import SleeperForces, SleeperResponse
+
+from railsim_nodes.physics.config import available, builtin_config_root
+from railsim_nodes.physics.solvers import SleeperStepper, sleeper_model
+
+from .common import (TOPIC_SLEEPER_FORCES, TOPIC_SLEEPER_RESPONSE, Param, ParameterError, data_qos,
+                     declare, load_scenario_or_raise, run_node)
+from .stage import StageNode
+
+PARAMS = {
+    "scenario": Param("default", "scenario YAML file or built-in name", read_only=True),
+    "overrides": Param([""], "scenario overrides KEY=VALUE", ptype="str[]", read_only=True),
+    "sleeper_ids": Param([-1], "ids of the sleepers this node solves ([-1] = the scenario's watched)",
+                         ptype="int[]", read_only=True),
+    "sleeper_type": Param("", "sleeper type ('' = the scenario's first compared type); may be changed while running",
+                          check=lambda v: None if v == "" or v in available("sleepers", builtin_config_root()) else
+                          f"sleeper_type = {v!r}: unknown; available: {', '.join(available('sleepers', builtin_config_root()))}"),
+    "method": Param("dynamic", "static or dynamic (may be changed while running)", choices=("static", "dynamic")),
+    "element_length": Param(0.0, "sleeper element length in m (0 = scenario)", lo=0.0, hi=0.5, read_only=True),
+    "stage": Param("sleepers", "flow-control stage name this node acknowledges", read_only=True),
+    "history": Param(64, "depth of the transient-local input/output history", lo=2, hi=100000, read_only=True),
+}
+
+
+class SleeperSolver(StageNode):
+    def __init__(self, name="sleeper_solver", **kw):
+        super().__init__(name, parameter_overrides=[Parameter("use_sim_time", value=True)], **kw)
+        p = declare(self, PARAMS, on_change=self._on_change)
+        sets = [s for s in p["overrides"] if s]
+        if p["element_length"] > 0:
+            sets.append(f"sleepers.element_length={p['element_length']}")
+        tn = p["sleeper_type"]
+        if tn:
+            sets.append(f"sleepers.types=[{tn}]")
+        self.sets = sets
+        self.sc = load_scenario_or_raise(p["scenario"], sets)
+        ids = [i for i in p["sleeper_ids"] if i >= 0] or list(self.sc.sleeper_solver["watched"])
+        n = self.sc.track["n_sleepers"]
+        bad = [i for i in ids if i >= n]
+        if bad or not ids:
+            raise ParameterError(f"sleeper_ids = {p['sleeper_ids']}: need ids from 0 to {n - 1}")
+        self.ids = ids
+        self.type_name = tn or self.sc.sleeper_solver["types"][0]
+        self.method = p["method"]
+        self._build()
+        self.pub = self.create_publisher(SleeperResponse, TOPIC_SLEEPER_RESPONSE, data_qos(p["history"] * len(ids)))
+        self.setup_stage(p["stage"])
+        self.create_subscription(SleeperForces, TOPIC_SLEEPER_FORCES, self.on_input, data_qos(p["history"]))
+        self.get_logger().info(f"{self.method} {self.type_name} sleeper(s) {self.ids}, "
+                               f"{len(self.model.y)} nodes each")
+
+    def _build(self):
+        if self.type_name not in self.sc.sleeper_types:
+            self.sc = load_scenario_or_raise(self.sc.file, self.sets + [f"sleepers.types=[{self.type_name}]"])
+        self.model = sleeper_model(self.sc, self.type_name)
+        self.source = f"{self.get_name()}/{self.type_name}/{self.method}"
+
+    def _on_change(self, name, value):
+        if name == "method" and value != self.method:
+            self.method = value
+        elif name == "sleeper_type" and value and value != self.type_name:
+            self.type_name = value
+        else:
+            return
+        self.get_logger().info(f"now {self.method} {self.type_name}: restarting from static equilibrium")
+        self._build()
+        self.initialised = False
+
+    def _forces(self, msg):
+        idx = {int(s): i for i, s in enumerate(msg.sleeper_id)}
+        try:
+            j = [idx[i] for i in self.ids]
+        except KeyError as e:
+            raise ValueError(f"sleeper {e} not in the SleeperForces message") from None
+        return np.array([np.asarray(msg.force_left)[j], np.asarray(msg.force_right)[j]])
+
+    def reset(self, prev, msg):
+        """Static equilibrium under the forces of the step before ``msg`` (or of ``msg`` itself
+        when that step is not available, e.g. step 0)."""
+        self.stepper = SleeperStepper(self.model, self.method, self.sc.run["time_step"],
+                                      self.sc.output_every, len(self.ids))
+        ref = prev if prev is not None else msg
+        self.reset_state = self.stepper.reset(0.0, self._forces(ref))
+        self.reset_step = int(ref.step)
+
+    def process(self, msg):
+        k = int(msg.step)
+        F = self._forces(msg)
+        s = self.reset_state if k == self.reset_step else self.stepper.step(F)
+        h = F.T                                       # (m, 2)
+        res = self.model.response(s.u.T, s.v.T, s.a.T, s.active if self.stepper.nonlinear else None, h)
+        for c, sid in enumerate(self.ids):
+            r = SleeperResponse()
+            r.header = msg.header
+            r.step = k
+            r.source = self.source
+            r.sleeper_id = sid
+            r.sleeper_type = self.type_name
+            r.y = self.model.y.tolist()
+            r.deflection = res["w"][c].tolist()
+            r.pressure = res["p"][c].tolist()
+            r.moment = res["M"][c].tolist()
+            r.shear = res["V"][c].tolist()
+            r.force_left, r.force_right = float(F[0, c]), float(F[1, c])
+            r.mean_pressure = float(res["p_mean"][c])
+            r.delta_p = float(res["dp"][c])
+            self.pub.publish(r)
+
+
+def main(args=None):
+    return run_node(lambda: SleeperSolver(), args)
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))
