@@ -16,10 +16,7 @@ def _batch(args):
     try:
         sc = load_scenario(args.scenario, args.set)
     except ConfigError as e:
-        print(f"railsim: {len(e.problems)} problem(s) in the configuration:", file=sys.stderr)
-        for p in e.problems:
-            print(f"  {p}", file=sys.stderr)
-        return 2
+        return _config_error(e)
     prog = Progress(None if args.quiet else sys.stderr)
     prog.info(f"scenario {sc.name}: {sc.n_output} output steps of {sc.output_dt * 1e3:g} ms, "
               f"rail {sc.rail_solver['methods']}, sleepers {sc.sleeper_solver['types']} x {sc.sleeper_solver['methods']}")
@@ -41,6 +38,44 @@ def _print_table(summary):
             print(f"{r['type']:<14} {r['mean_pressure_Pa'] / 1e3:>12.2f} {r['peak_pressure_Pa'] / 1e3:>14.2f} {r['dp_max_Pa'] / 1e3:>14.2f}")
 
 
+def _config_error(e):
+    print(f"railsim: {len(e.problems)} problem(s) in the configuration:", file=sys.stderr)
+    for p in e.problems:
+        print(f"  {p}", file=sys.stderr)
+    return 2
+
+
+def _launch(args):
+    from .graph import build_graph
+    from .physics.config import ConfigError, load_scenario
+    try:
+        sc = load_scenario(args.scenario, args.set)
+    except ConfigError as e:
+        return _config_error(e)
+    specs = build_graph(sc, args.scenario if args.scenario != "default" else "default", args.set,
+                        args.rail_method, args.sleeper_method, args.types.split(",") if args.types else None)
+    if args.in_process:
+        from .launcher import run_in_process
+        from .nodes.common import ConfigProblem, ParameterError
+        try:
+            return run_in_process(specs)
+        except (ConfigProblem, ParameterError) as e:
+            print(f"railsim launch: {e}", file=sys.stderr)
+            return 2
+    from .launcher import child_env, run_processes
+    return run_processes(specs, child_env(args.multi_host))
+
+
+def _param(args):
+    from .param_cli import get_param, set_param
+    if args.action == "set":
+        if args.value is None:
+            print("railsim param set NODE NAME VALUE: VALUE missing", file=sys.stderr)
+            return 2
+        return set_param(args.node, args.name, args.value, args.timeout)
+    return get_param(args.node, args.name, args.timeout)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="railsim", description="Railway sleeper dynamics")
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -51,10 +86,23 @@ def main(argv=None):
                    help="override a scenario value, e.g. --set vehicle.speed=40 (repeatable)")
     b.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     b.add_argument("--quiet", action="store_true", help="no progress or table output")
+    la = sub.add_parser("launch", help="run the ROS 2 node graph of a scenario")
+    la.add_argument("scenario", nargs="?", default="default", help="scenario file or built-in name (default)")
+    la.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="scenario override (repeatable)")
+    la.add_argument("--in-process", action="store_true", help="all nodes in one process on one executor")
+    la.add_argument("--rail-method", choices=("static", "dynamic"), help="rail solver method (default: rail.feeds_sleepers)")
+    la.add_argument("--sleeper-method", choices=("static", "dynamic"), help="sleeper solver method")
+    la.add_argument("--types", help="comma-separated sleeper types, one sleeper_solver each (default: the scenario's)")
+    la.add_argument("--multi-host", action="store_true",
+                    help="let DDS discover peers on the subnet (default: this machine only)")
+    pa = sub.add_parser("param", help="set or get a parameter of a running node (like ros2 param)")
+    pa.add_argument("action", choices=("set", "get"))
+    pa.add_argument("node")
+    pa.add_argument("name")
+    pa.add_argument("value", nargs="?")
+    pa.add_argument("--timeout", type=float, default=5.0)
     args = ap.parse_args(argv)
-    if args.cmd == "batch":
-        return _batch(args)
-    return 1
+    return {"batch": _batch, "launch": _launch, "param": _param}[args.cmd](args)
 
 
 if __name__ == "__main__":

@@ -36,8 +36,8 @@ PARAMS = {
 
 
 class AxleLoadSource(Node):
-    def __init__(self, **kw):
-        super().__init__("axle_load_source", **kw)
+    def __init__(self, name="axle_load_source", overrides=()):
+        super().__init__(name, parameter_overrides=list(overrides))
         p = declare(self, PARAMS)
         self.window = p["window"]
         self.rate_factor = p["rate_factor"]
@@ -189,7 +189,7 @@ class AxleLoadSource(Node):
 
 
 def main(args=None):
-    return run_node(lambda: AxleLoadSource(), args)
+    return run_node(AxleLoadSource, args)
 
 
 if __name__ == "__main__":

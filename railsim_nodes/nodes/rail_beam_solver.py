@@ -38,8 +38,8 @@ PARAMS = {
 
 
 class RailBeamSolver(StageNode):
-    def __init__(self, **kw):
-        super().__init__("rail_beam_solver", parameter_overrides=[Parameter("use_sim_time", value=True)], **kw)
+    def __init__(self, name="rail_beam_solver", overrides=()):
+        super().__init__(name, parameter_overrides=[Parameter("use_sim_time", value=True), *overrides])
         p = declare(self, PARAMS, on_change=self._on_change)
         sets = [s for s in p["overrides"] if s]
         if p["foundation"]:
@@ -131,7 +131,7 @@ class RailBeamSolver(StageNode):
             self.s_pub.publish(r)
 
 def main(args=None):
-    return run_node(lambda: RailBeamSolver(), args)
+    return run_node(RailBeamSolver, args)
 
 
 if __name__ == "__main__":

@@ -38,8 +38,8 @@ PARAMS = {
 
 
 class SleeperSolver(StageNode):
-    def __init__(self, name="sleeper_solver", **kw):
-        super().__init__(name, parameter_overrides=[Parameter("use_sim_time", value=True)], **kw)
+    def __init__(self, name="sleeper_solver", overrides=()):
+        super().__init__(name, parameter_overrides=[Parameter("use_sim_time", value=True), *overrides])
         p = declare(self, PARAMS, on_change=self._on_change)
         sets = [s for s in p["overrides"] if s]
         if p["element_length"] > 0:
@@ -123,7 +123,7 @@ class SleeperSolver(StageNode):
 
 
 def main(args=None):
-    return run_node(lambda: SleeperSolver(), args)
+    return run_node(SleeperSolver, args)
 
 
 if __name__ == "__main__":

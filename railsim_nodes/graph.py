@@ -1,0 +1,56 @@
+"""The node graph of a scenario: which nodes run, with which names and parameters. Used by
+``railsim launch`` (separate processes or one process) and by ``launch/railsim.launch.py``, so the
+three stay equivalent. No ROS import here."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class NodeSpec:
+    executable: str                 # console script / `ros2 run railsim_nodes <executable>`
+    name: str                       # ROS node name
+    params: dict = field(default_factory=dict)
+
+    def ros_args(self):
+        """Command-line ROS arguments (name remap and parameters)."""
+        out = ["--ros-args", "-r", f"__node:={self.name}"]
+        for k, v in self.params.items():
+            out += ["-p", f"{k}:={_ros_value(v)}"]
+        return out
+
+
+def _ros_value(v):
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_ros_value(x) if not isinstance(x, str) else f"'{x}'" for x in v) + "]"
+    return str(v)
+
+
+def sleeper_stage(type_name):
+    return f"sleepers_{type_name}"
+
+
+def build_graph(sc, scenario_arg, overrides=(), rail_method=None, sleeper_method=None, types=None,
+                extra_stages=()):
+    """Node specs for scenario ``sc`` (loaded) referred to as ``scenario_arg`` on the command line:
+    one axle-load source, one rail solver (the scenario's ``rail.feeds_sleepers`` method unless
+    given) and one sleeper solver per compared sleeper type for the watched sleepers."""
+    ov = [s for s in overrides] or [""]
+    rail_method = rail_method or sc.rail_solver["feeds_sleepers"]
+    sleeper_method = sleeper_method or sc.sleeper_solver["methods"][-1]
+    types = list(types or sc.sleeper_solver["types"])
+    watched = list(sc.sleeper_solver["watched"])
+    stages = ["rail"] + ([sleeper_stage(t) for t in types] if watched else []) + list(extra_stages)
+    nodes = [NodeSpec("axle_load_source", "axle_load_source",
+                      {"scenario": scenario_arg, "overrides": ov, "stages": stages}),
+             NodeSpec("rail_beam_solver", "rail_beam_solver",
+                      {"scenario": scenario_arg, "overrides": ov, "method": rail_method, "stage": "rail"})]
+    if watched:
+        for t in types:
+            nodes.append(NodeSpec("sleeper_solver", f"sleeper_solver_{t}",
+                                  {"scenario": scenario_arg, "overrides": ov, "sleeper_type": t,
+                                   "sleeper_ids": watched, "method": sleeper_method,
+                                   "stage": sleeper_stage(t)}))
+    return nodes

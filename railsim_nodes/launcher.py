@@ -1,0 +1,201 @@
+"""Start a node graph as separate OS processes (like a ROS launch file) or all in one process on
+one executor (like a component container).
+
+Processes: each child's output is streamed line by line prefixed with its node name; SIGINT and
+SIGTERM are forwarded to every child, which then stop cleanly; a child that fails (non-zero exit
+before the run ends) stops the graph and makes the launcher exit non-zero; children die with the
+launcher (PR_SET_PDEATHSIG), so no orphan is ever left behind.
+"""
+from __future__ import annotations
+
+import ctypes
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+from .graph import NodeSpec
+
+_PR_SET_PDEATHSIG = 1
+
+
+def child_env(multi_host=False):
+    env = dict(os.environ)
+    if multi_host:
+        env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")
+    else:
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env["PYTHONUNBUFFERED"] = "1"
+    env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
+    return env
+
+
+def _die_with_parent():
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    except OSError:
+        pass
+
+
+def node_command(spec: NodeSpec):
+    return [sys.executable, "-m", f"railsim_nodes.nodes.{spec.executable}", *spec.ros_args()]
+
+
+class ProcessGraph:
+    """Runs node specs as child processes; ``wait()`` returns the exit code of the graph."""
+
+    def __init__(self, specs, env=None, out=sys.stdout, stop_timeout=10.0):
+        self.specs, self.env, self.out, self.stop_timeout = specs, env or child_env(), out, stop_timeout
+        self.procs = {}
+        self.lock = threading.Lock()
+        self.stopping = False
+        self.failed = []
+        self.threads = []
+
+    def log(self, name, line):
+        with self.lock:
+            self.out.write(f"[{name}] {line}")
+            if not line.endswith("\n"):
+                self.out.write("\n")
+            self.out.flush()
+
+    def start(self):
+        for spec in self.specs:
+            p = subprocess.Popen(node_command(spec), env=self.env, stdout=subprocess.PIPE,
+                                 stderr=subprocess.STDOUT, text=True, bufsize=1,
+                                 preexec_fn=_die_with_parent)
+            self.procs[spec.name] = p
+            t = threading.Thread(target=self._pump, args=(spec.name, p), daemon=True)
+            t.start()
+            self.threads.append(t)
+            self.log("launch", f"started {spec.name} (pid {p.pid})")
+        return self
+
+    def _pump(self, name, p):
+        for line in p.stdout:
+            self.log(name, line)
+
+    def signal_all(self, sig):
+        for p in self.procs.values():
+            if p.poll() is None:
+                try:
+                    p.send_signal(sig)
+                except ProcessLookupError:
+                    pass
+
+    def stop(self, sig=signal.SIGTERM):
+        """Forward ``sig`` to every child, wait, and SIGKILL what is still there."""
+        self.stopping = True
+        self.signal_all(sig)
+        deadline = time.monotonic() + self.stop_timeout
+        for name, p in self.procs.items():
+            try:
+                p.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                self.log("launch", f"{name} did not stop within {self.stop_timeout:g} s: killing it")
+                p.kill()
+                p.wait()
+
+    def wait(self, source="axle_load_source"):
+        """Block until the run ends. Returns 0 if every node finished cleanly."""
+        done = set()
+        code = 0
+        while len(done) < len(self.procs):
+            for name, p in self.procs.items():
+                if name in done or p.poll() is None:
+                    continue
+                done.add(name)
+                rc = p.returncode
+                if self.stopping:
+                    continue
+                if rc != 0:
+                    why = f"signal {signal.Signals(-rc).name}" if rc < 0 else f"exit code {rc}"
+                    self.log("launch", f"node {name} failed ({why}): stopping the graph")
+                    self.failed.append(name)
+                    code = 1
+                    self.stop()
+                else:
+                    self.log("launch", f"{name} finished")
+            if source in done and not self.stopping and len(done) < len(self.procs):
+                # the source has ended the run; give the stages a moment, then stop the rest
+                t_end = time.monotonic() + self.stop_timeout
+                while time.monotonic() < t_end and any(p.poll() is None for p in self.procs.values()):
+                    time.sleep(0.05)
+                if any(p.poll() is None for p in self.procs.values()):
+                    self.log("launch", "stages still running after the source finished: stopping them")
+                    self.stop()
+            time.sleep(0.02)
+        for t in self.threads:
+            t.join(timeout=1.0)
+        return code
+
+
+def run_processes(specs, env=None, out=sys.stdout):
+    """Run the graph as processes, forwarding SIGINT/SIGTERM; returns the exit code."""
+    g = ProcessGraph(specs, env, out)
+    interrupted = {"sig": 0}
+
+    def on_signal(signum, _frame):
+        if not interrupted["sig"]:
+            interrupted["sig"] = signum
+            g.log("launch", f"{signal.Signals(signum).name}: stopping every node")
+            threading.Thread(target=g.stop, args=(signal.SIGINT if signum == signal.SIGINT else signal.SIGTERM,),
+                             daemon=True).start()
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        g.start()
+        code = g.wait()
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+    if interrupted["sig"]:
+        return 128 + interrupted["sig"]
+    return code
+
+
+def run_in_process(specs, args=None):
+    """All nodes of the graph in this process on one EventsExecutor. Returns the exit code."""
+    from .nodes import common  # noqa: F401  (sets the DDS environment defaults)
+    import rclpy
+    from rclpy.experimental import EventsExecutor
+    from rclpy.parameter import Parameter
+    from rclpy.signals import SignalHandlerOptions
+
+    from .nodes.axle_load_source import AxleLoadSource
+    from .nodes.rail_beam_solver import RailBeamSolver
+    from .nodes.sleeper_solver import SleeperSolver
+    classes = {"axle_load_source": AxleLoadSource, "rail_beam_solver": RailBeamSolver,
+               "sleeper_solver": SleeperSolver}
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = {"sig": 0}
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, lambda signum, _f: stop.__setitem__("sig", signum))
+    ex = EventsExecutor()
+    nodes = []
+    code = 0
+    try:
+        for spec in specs:
+            params = [Parameter(k, value=v) for k, v in spec.params.items()]
+            nodes.append(classes[spec.executable](name=spec.name, overrides=params))
+            ex.add_node(nodes[-1])
+        while not stop["sig"] and not all(getattr(n, "finished", False) for n in nodes):
+            ex.spin_once(timeout_sec=0.05)
+            src = nodes[0]
+            if getattr(src, "finished", False) and getattr(src, "exit_code", 0):
+                code = src.exit_code
+                break
+        if stop["sig"]:
+            code = 128 + stop["sig"]
+    finally:
+        for n in nodes:
+            n.close()
+        ex.shutdown()
+        for n in nodes:
+            n.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return code
