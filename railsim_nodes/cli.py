@@ -53,7 +53,8 @@ def _launch(args):
     except ConfigError as e:
         return _config_error(e)
     specs = build_graph(sc, args.scenario if args.scenario != "default" else "default", args.set,
-                        args.rail_method, args.sleeper_method, args.types.split(",") if args.types else None)
+                        args.rail_method, args.sleeper_method, args.types.split(",") if args.types else None,
+                        extra_stages=args.stage, source_params=dict(_kv(x) for x in args.source_param))
     if args.in_process:
         from .launcher import run_in_process
         from .nodes.common import ConfigProblem, ParameterError
@@ -64,6 +65,12 @@ def _launch(args):
             return 2
     from .launcher import child_env, run_processes
     return run_processes(specs, child_env(args.multi_host))
+
+
+def _kv(text):
+    import yaml
+    k, _, v = text.partition("=")
+    return k.strip(), yaml.safe_load(v)
 
 
 def _param(args):
@@ -93,6 +100,10 @@ def main(argv=None):
     la.add_argument("--rail-method", choices=("static", "dynamic"), help="rail solver method (default: rail.feeds_sleepers)")
     la.add_argument("--sleeper-method", choices=("static", "dynamic"), help="sleeper solver method")
     la.add_argument("--types", help="comma-separated sleeper types, one sleeper_solver each (default: the scenario's)")
+    la.add_argument("--stage", action="append", default=[], metavar="NAME",
+                    help="an extra stage the source must wait for (e.g. an external recorder; repeatable)")
+    la.add_argument("--source-param", action="append", default=[], metavar="NAME=VALUE",
+                    help="a parameter of axle_load_source, e.g. window=8 or rate_factor=1.0 (repeatable)")
     la.add_argument("--multi-host", action="store_true",
                     help="let DDS discover peers on the subnet (default: this machine only)")
     pa = sub.add_parser("param", help="set or get a parameter of a running node (like ros2 param)")

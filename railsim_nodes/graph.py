@@ -33,7 +33,7 @@ def sleeper_stage(type_name):
 
 
 def build_graph(sc, scenario_arg, overrides=(), rail_method=None, sleeper_method=None, types=None,
-                extra_stages=()):
+                extra_stages=(), source_params=None):
     """Node specs for scenario ``sc`` (loaded) referred to as ``scenario_arg`` on the command line:
     one axle-load source, one rail solver (the scenario's ``rail.feeds_sleepers`` method unless
     given) and one sleeper solver per compared sleeper type for the watched sleepers."""
@@ -44,7 +44,7 @@ def build_graph(sc, scenario_arg, overrides=(), rail_method=None, sleeper_method
     watched = list(sc.sleeper_solver["watched"])
     stages = ["rail"] + ([sleeper_stage(t) for t in types] if watched else []) + list(extra_stages)
     nodes = [NodeSpec("axle_load_source", "axle_load_source",
-                      {"scenario": scenario_arg, "overrides": ov, "stages": stages}),
+                      {"scenario": scenario_arg, "overrides": ov, "stages": stages, **(source_params or {})}),
              NodeSpec("rail_beam_solver", "rail_beam_solver",
                       {"scenario": scenario_arg, "overrides": ov, "method": rail_method, "stage": "rail"})]
     if watched:

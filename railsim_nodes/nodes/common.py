@@ -9,10 +9,13 @@ step on its stage has to continue.
 """
 from __future__ import annotations
 
+import array
 import os
 import signal
 import sys
 from pathlib import Path
+
+import numpy as np
 
 # Every process the project starts keeps DDS on this machine unless the user opts in explicitly
 # (ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET for a multi-host run), and uses a short DDS lease so that
@@ -42,7 +45,7 @@ TOPIC_STATUS = f"{NS}/status"
 ALL_TOPICS = [TOPIC_AXLE_LOADS, TOPIC_SLEEPER_FORCES, TOPIC_RAIL_STATE, TOPIC_SLEEPER_RESPONSE,
               TOPIC_STATUS, "/clock"]
 
-DEFAULT_WINDOW = 4
+DEFAULT_WINDOW = 16
 HEARTBEAT_S = 0.25
 
 
@@ -60,6 +63,13 @@ def control_qos():
 def latched_qos():
     return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                       history=HistoryPolicy.KEEP_LAST, depth=1)
+
+
+def f64(x):
+    """A float64 sequence for a message field, fast: array('d') from a numpy array."""
+    a = array.array("d")
+    a.frombytes(np.ascontiguousarray(x, dtype=np.float64).tobytes())
+    return a
 
 
 def set_time(time_msg, t):

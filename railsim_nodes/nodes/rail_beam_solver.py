@@ -17,7 +17,7 @@ from railsim_msgs.msg import AxleLoads, RailState, SleeperForces
 from railsim_nodes.physics.solvers import RailStepper, rail_model, rail_outputs
 
 from .common import (TOPIC_AXLE_LOADS, TOPIC_RAIL_STATE, TOPIC_SLEEPER_FORCES, Param, data_qos,
-                     declare, load_scenario_or_raise, run_node)
+                     declare, load_scenario_or_raise, run_node, f64)
 from .stage import StageNode
 
 PARAMS = {
@@ -114,20 +114,20 @@ class RailBeamSolver(StageNode):
         f.step = k
         f.source = self.source
         f.sleeper_id = list(range(self.model.n_sleepers))
-        f.position = self.model.sup.y.tolist()
-        f.force_left = left["sleeper_force"].tolist()
-        f.force_right = right["sleeper_force"].tolist()
+        f.position = f64(self.model.sup.y)
+        f.force_left = f64(left["sleeper_force"])
+        f.force_right = f64(right["sleeper_force"])
         self.f_pub.publish(f)
         if self.publish_state:
             r = RailState()
             r.header = msg.header
             r.step = k
             r.source = self.source
-            r.y = self.model.node_y.tolist()
-            r.deflection = left["rail_deflection"].tolist()
-            r.moment = left["rail_moment"].tolist()
+            r.y = f64(self.model.node_y)
+            r.deflection = f64(left["rail_deflection"])
+            r.moment = f64(left["rail_moment"])
             r.deflection_right = [] if "both" in outs else right["rail_deflection"].tolist()
-            r.deflection_at_sleepers = left["rail_deflection_at_sleepers"].tolist()
+            r.deflection_at_sleepers = f64(left["rail_deflection_at_sleepers"])
             self.s_pub.publish(r)
 
 def main(args=None):

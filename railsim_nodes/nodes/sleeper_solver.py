@@ -19,7 +19,7 @@ from railsim_nodes.physics.config import available, builtin_config_root
 from railsim_nodes.physics.solvers import SleeperStepper, sleeper_model
 
 from .common import (TOPIC_SLEEPER_FORCES, TOPIC_SLEEPER_RESPONSE, Param, ParameterError, data_qos,
-                     declare, load_scenario_or_raise, run_node)
+                     declare, load_scenario_or_raise, run_node, f64)
 from .stage import StageNode
 
 PARAMS = {
@@ -111,11 +111,11 @@ class SleeperSolver(StageNode):
             r.source = self.source
             r.sleeper_id = sid
             r.sleeper_type = self.type_name
-            r.y = self.model.y.tolist()
-            r.deflection = res["w"][c].tolist()
-            r.pressure = res["p"][c].tolist()
-            r.moment = res["M"][c].tolist()
-            r.shear = res["V"][c].tolist()
+            r.y = f64(self.model.y)
+            r.deflection = f64(res["w"][c])
+            r.pressure = f64(res["p"][c])
+            r.moment = f64(res["M"][c])
+            r.shear = f64(res["V"][c])
             r.force_left, r.force_right = float(F[0, c]), float(F[1, c])
             r.mean_pressure = float(res["p_mean"][c])
             r.delta_p = float(res["dp"][c])

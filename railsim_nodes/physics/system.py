@@ -201,12 +201,9 @@ class NewmarkSolver:
                                  "(use run_history for several cases)")
             if len(wy0):
                 raise ValueError("moving loads are only implemented for a single load case")
-            Hh = np.stack([H0, H1])
-            U = np.empty((0, m, sys.n))
+            self._linear_history(int(nsteps), np.stack([H0, H1]), np.ascontiguousarray(P), ())
+            self.t -= nsteps * self.dt          # _linear_history advanced the clock already
             ch, un = 0, 0
-            kernels.newmark_multi(int(nsteps), 1, self.dt, self.beta, self.gamma, sys.C, sys.M,
-                                  self.L, self.D, self.u, self.v, self.a, np.ascontiguousarray(P),
-                                  Hh, U, U[:0], U[:0])
             result = None
         self.changes += ch
         self.unsettled += un
@@ -226,18 +223,25 @@ class NewmarkSolver:
         if sys.f_const is not None:
             P = np.column_stack([P, sys.f_const])
             H = np.concatenate([H, np.ones((H.shape[0], 1, m))], axis=1)
+        out = self._linear_history(int(every), H, np.ascontiguousarray(P), record)
+        return {k: x for k, x in out.items() if k in record}
+
+    def _linear_history(self, every, H, P, record):
+        """Run the linear kernels over a load history H (nout + 1, r, m); P includes f_const.
+        Advances ``t``; returns the recorded states (nout, m, n) named in ``record``."""
+        sys = self.sys
+        nout, m = H.shape[0] - 1, self.u.shape[1]
         out = {k: np.empty((nout if k in record else 0, m, sys.n)) for k in ("u", "v", "a")}
-        P = np.ascontiguousarray(P)
         if m <= 4:      # few cases: column by column with contiguous 1-D state is faster
             for c in range(m):
                 u, v, a = (np.ascontiguousarray(x[:, c]) for x in (self.u, self.v, self.a))
-                kernels.newmark_hist1(int(every), nout, self.dt, self.beta, self.gamma, sys.C, sys.M,
+                kernels.newmark_hist1(every, nout, self.dt, self.beta, self.gamma, sys.C, sys.M,
                                       self.L, self.D, u, v, a, P, np.ascontiguousarray(H[:, :, c]),
                                       out["u"][:, c], out["v"][:, c], out["a"][:, c])
                 self.u[:, c], self.v[:, c], self.a[:, c] = u, v, a
         else:
-            kernels.newmark_multi(int(every), nout, self.dt, self.beta, self.gamma, sys.C, sys.M,
+            kernels.newmark_multi(every, nout, self.dt, self.beta, self.gamma, sys.C, sys.M,
                                   self.L, self.D, self.u, self.v, self.a, P,
                                   np.ascontiguousarray(H), out["u"], out["v"], out["a"])
         self.t += nout * every * self.dt
-        return {k: x for k, x in out.items() if k in record}
+        return out
