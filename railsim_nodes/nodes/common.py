@@ -29,6 +29,7 @@ import rclpy  # noqa: E402
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,  # noqa: E402
                                 ParameterType, SetParametersResult)
 from rclpy.clock import Clock, ClockType  # noqa: E402
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException  # noqa: E402
 from rclpy.executors import ExternalShutdownException  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
@@ -117,7 +118,12 @@ def declare(node: Node, params: dict, on_change=None):
         if p.ptype is int and (p.lo is not None or p.hi is not None):
             d.integer_range = [IntegerRange(from_value=int(p.lo if p.lo is not None else -2**62),
                                             to_value=int(p.hi if p.hi is not None else 2**62), step=1)]
-        node.declare_parameter(name, p.default, d)
+        try:
+            node.declare_parameter(name, p.default, d)
+        except InvalidParameterValueException as e:
+            raise ParameterError(f"{name}: {e}") from None
+        except InvalidParameterTypeException as e:
+            raise ParameterError(f"{name}: wrong type ({e}); expected {p.ptype if isinstance(p.ptype, str) else p.ptype.__name__}") from None
     for name, p in params.items():
         v = node.get_parameter(name).value
         err = _check(name, p, v)

@@ -228,7 +228,9 @@ class RailModel:
             return self.sleeper_forces(u, v, active)
         sd = self.sleeper_dof
         s = self.sup
-        F = s.k_ballast * (np.asarray(u)[..., sd] - s.gap) + s.c_ballast * np.asarray(v)[..., sd]
+        u = np.asarray(u)
+        v = np.zeros_like(u) if v is None else np.asarray(v)     # as in sleeper_forces
+        F = s.k_ballast * (u[..., sd] - s.gap) + s.c_ballast * v[..., sd]
         on = np.ones(F.shape, bool)
         if len(self.switch_sleeper):
             on[..., self.switch_sleeper] = np.asarray(active, bool)

@@ -1,0 +1,168 @@
+"""Helpers for tests that run the real node graph on real DDS: a private ROS_DOMAIN_ID per test,
+node processes, and a collector node that joins the run as a flow-control stage (so the source
+waits for it and it sees every step) and stores every message it receives."""
+from __future__ import annotations
+
+import itertools
+import os
+import random
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections import defaultdict
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+_domains = itertools.count(random.Random(os.getpid()).randrange(101))
+
+
+def new_domain():
+    """A ROS_DOMAIN_ID (0..101) not used by another test of this session."""
+    return next(_domains) % 102
+
+
+def ros_env(domain, **extra):
+    env = dict(os.environ)
+    env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1",
+               RCUTILS_COLORIZED_OUTPUT="0")
+    env.update({k: str(v) for k, v in extra.items()})
+    return env
+
+
+class Proc:
+    """A node (or launcher) process with its output collected in the background."""
+
+    def __init__(self, args, env, name=None):
+        self.name = name or args[0]
+        self.p = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                  cwd=REPO)
+        self.lines = []
+        self._t = threading.Thread(target=self._read, daemon=True)
+        self._t.start()
+
+    def _read(self):
+        for line in self.p.stdout:
+            self.lines.append(line)
+
+    @property
+    def output(self):
+        return "".join(self.lines)
+
+    def wait(self, timeout):
+        try:
+            rc = self.p.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.p.kill()
+            self.p.wait()
+            raise AssertionError(f"{self.name} did not finish within {timeout} s; output:\n{self.output}")
+        self._t.join(2)
+        return rc
+
+    def signal(self, sig=signal.SIGTERM):
+        if self.p.poll() is None:
+            self.p.send_signal(sig)
+
+    def kill(self):
+        if self.p.poll() is None:
+            self.p.kill()
+            self.p.wait()
+
+
+def node(executable, env, *ros_args, name=None):
+    """Start a railsim node process: python -m railsim_nodes.nodes.<executable> --ros-args ..."""
+    args = [sys.executable, "-m", f"railsim_nodes.nodes.{executable}"]
+    if ros_args:
+        args += ["--ros-args", *ros_args]
+    return Proc(args, env, name or executable)
+
+
+def railsim(env, *args):
+    return Proc([sys.executable, "-m", "railsim_nodes.cli", *args], env, "railsim " + " ".join(args[:1]))
+
+
+class Collector:
+    """A real rclpy node in this test process, on its own context and domain, subscribed to every
+    railsim topic; acknowledges steps as stage ``stage`` once it has the SleeperForces of a step
+    and the SleeperResponses of ``n_responses`` sleepers for it."""
+
+    def __init__(self, domain, stage="collector", n_responses=0):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        from railsim_msgs.msg import AxleLoads, RailState, RunStatus, SleeperForces, SleeperResponse
+        from railsim_nodes.nodes.common import (TOPIC_AXLE_LOADS, TOPIC_RAIL_STATE, TOPIC_SLEEPER_FORCES,
+                                                TOPIC_SLEEPER_RESPONSE, TOPIC_STATUS, Acker, data_qos,
+                                                latched_qos)
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=domain)
+        self.node = rclpy.create_node("test_collector", context=self.ctx)
+        self.stage, self.n_responses = stage, n_responses
+        self.msgs = defaultdict(list)
+        self.status = []
+        self.lock = threading.Lock()
+        self.acker = Acker(self.node, stage) if stage else None
+        self.acked = -1
+        self._forces = set()
+        self._resp = defaultdict(int)
+        q = data_qos(4096)
+        for topic, typ, key in ((TOPIC_AXLE_LOADS, AxleLoads, "axle_loads"),
+                                (TOPIC_SLEEPER_FORCES, SleeperForces, "sleeper_forces"),
+                                (TOPIC_RAIL_STATE, RailState, "rail_state"),
+                                (TOPIC_SLEEPER_RESPONSE, SleeperResponse, "sleeper_response")):
+            self.node.create_subscription(typ, topic, lambda m, k=key: self._on(k, m), q)
+        self.node.create_subscription(RunStatus, TOPIC_STATUS, self._on_status, latched_qos())
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+        self._stop = False
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self):
+        while not self._stop and self.ctx.ok():
+            self.ex.spin_once(timeout_sec=0.05)
+
+    def _on(self, key, m):
+        with self.lock:
+            self.msgs[key].append(m)
+            if key == "sleeper_forces":
+                self._forces.add(int(m.step))
+            elif key == "sleeper_response":
+                self._resp[int(m.step)] += 1
+        if self.acker is not None:
+            self._maybe_ack()
+
+    def _on_status(self, m):
+        with self.lock:
+            self.status.append(m)
+
+    def _maybe_ack(self):
+        k = self.acked
+        with self.lock:
+            while (k + 1) in self._forces and self._resp[k + 1] >= self.n_responses:
+                k += 1
+        if k > self.acked:
+            self.acked = k
+            self.acker.done(k, 0.0)
+
+    def steps(self, key):
+        with self.lock:
+            return [int(m.step) for m in self.msgs[key]]
+
+    def wait_for_step(self, key, step, timeout=60):
+        t_end = time.monotonic() + timeout
+        while time.monotonic() < t_end:
+            s = self.steps(key)
+            if s and max(s) >= step:
+                return
+            time.sleep(0.01)
+        raise AssertionError(f"no {key} message of step {step} within {timeout} s")
+
+    def close(self):
+        self._stop = True
+        self.thread.join(2)
+        self.ex.shutdown()
+        self.node.destroy_node()
+        import rclpy
+        rclpy.shutdown(context=self.ctx)

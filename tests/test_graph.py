@@ -1,0 +1,254 @@
+"""The ROS 2 node graph with real node processes on real DDS (each test its own ROS_DOMAIN_ID,
+discovery kept on this machine): full run vs the in-process batch, module swap mid-run, runtime
+parameters, faults, bad parameters and files."""
+import signal
+import time
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from railsim_nodes.physics.batch import run_batch
+from railsim_nodes.physics.config import load_scenario
+
+from ros_harness import Collector, new_domain, node, railsim, ros_env
+
+SHORT = "run.duration=0.15"          # 300 output steps: enough to act mid-run
+
+
+@pytest.fixture(scope="module")
+def batch_default():
+    return run_batch(load_scenario("default"))[0]
+
+
+def by_step(msgs, key=lambda m: ()):
+    out = {}
+    for m in msgs:
+        out.setdefault((int(m.step), *key(m)), []).append(m)
+    return out
+
+
+def assert_each_step_once(msgs, n_steps, key=lambda m: (), keys=((),)):
+    c = Counter((int(m.step), *key(m)) for m in msgs)
+    expected = {(s, *k) for s in range(n_steps + 1) for k in keys}
+    missing = sorted(expected - set(c))
+    dup = sorted(k for k, v in c.items() if v > 1)
+    assert not missing, f"steps lost: {missing[:10]} ... ({len(missing)})"
+    assert not dup, f"steps duplicated: {dup[:10]}"
+
+
+@pytest.mark.parametrize("mode", ["processes", "in-process"])
+def test_full_run_equals_batch(mode, batch_default):
+    d = new_domain()
+    col = Collector(d, n_responses=4)
+    try:
+        args = ["launch", "default", "--stage", "collector"] + (["--in-process"] if mode == "in-process" else [])
+        p = railsim(ros_env(d), *args)
+        assert p.wait(120) == 0, p.output
+    finally:
+        col.close()
+    n = 1800
+    assert_each_step_once(col.msgs["axle_loads"], n)
+    assert_each_step_once(col.msgs["sleeper_forces"], n)
+    keys = [(t, s) for t in ("standard", "innovative") for s in (24, 25)]
+    assert_each_step_once(col.msgs["sleeper_response"], n, key=lambda m: (m.sleeper_type, int(m.sleeper_id)), keys=keys)
+    F = np.array([m.force_left for m in sorted(col.msgs["sleeper_forces"], key=lambda m: m.step)])
+    np.testing.assert_allclose(F, batch_default["rail_dynamic_sleeper_force"], rtol=1e-9, atol=1e-6)
+    resp = by_step(col.msgs["sleeper_response"], lambda m: (m.sleeper_type, int(m.sleeper_id)))
+    for t in ("standard", "innovative"):
+        for c, sid in enumerate((24, 25)):
+            P = np.array([resp[(k, t, sid)][0].pressure for k in range(n + 1)])
+            np.testing.assert_allclose(P, batch_default[f"sleeper_{t}_dynamic_p"][:, c], rtol=1e-9, atol=1e-6)
+            M = np.array([resp[(k, t, sid)][0].moment for k in range(n + 1)])
+            np.testing.assert_allclose(M, batch_default[f"sleeper_{t}_dynamic_M"][:, c], rtol=1e-8, atol=1e-3)
+    # header stamps carry simulated time
+    m = col.msgs["sleeper_forces"][-1]
+    assert m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 == pytest.approx(0.9, abs=1e-9)
+
+
+def test_swap_modules_mid_run():
+    """Static rail replaced by the dynamic one, standard sleeper model by the innovative one, while
+    the run goes on: every step arrives exactly once and says which module produced it."""
+    d = new_domain()
+    env = ros_env(d)
+    sc = ["-p", f"overrides:=['{SHORT}']"]
+    col = Collector(d, n_responses=2)
+    src = node("axle_load_source", env, *sc, "-p", "stages:=['rail', 'sleepers', 'collector']",
+               "-p", "window:=4", "-p", "rate_factor:=0.05")     # 0.15 s simulated in ~3 s
+    rail = node("rail_beam_solver", env, *sc, "-p", "method:=static")
+    slp = node("sleeper_solver", env, *sc, "-p", "sleeper_type:=standard")
+    try:
+        col.wait_for_step("sleeper_forces", 80, timeout=60)
+        rail.signal(signal.SIGTERM)
+        assert rail.wait(20) == 128 + signal.SIGTERM, rail.output
+        time.sleep(0.5)                                     # the source must hold back meanwhile
+        rail2 = node("rail_beam_solver", env, *sc, "-p", "method:=dynamic")
+        col.wait_for_step("sleeper_response", 170, timeout=60)
+        slp.signal(signal.SIGTERM)
+        assert slp.wait(20) == 128 + signal.SIGTERM, slp.output
+        slp2 = node("sleeper_solver", env, *sc, "-p", "sleeper_type:=innovative")
+        assert src.wait(90) == 0, src.output
+        for p in (rail2, slp2):
+            assert p.wait(20) == 0, p.output
+    finally:
+        for p in ("src", "rail", "slp", "rail2", "slp2"):
+            if p in locals():
+                locals()[p].kill()
+        col.close()
+    n = 300
+    assert_each_step_once(col.msgs["sleeper_forces"], n)
+    assert_each_step_once(col.msgs["sleeper_response"], n, key=lambda m: (int(m.sleeper_id),), keys=[(24,), (25,)])
+    forces = sorted(col.msgs["sleeper_forces"], key=lambda m: m.step)
+    src_of = [m.source.split("/")[-1] for m in forces]
+    k_swap = src_of.index("dynamic")
+    assert 80 < k_swap and all(s == "static" for s in src_of[:k_swap]) and all(s == "dynamic" for s in src_of[k_swap:])
+    # the newcomer starts from static equilibrium: no jump at the swap (static vs dynamic at low speed)
+    F = np.array([m.force_left for m in forces])
+    assert np.abs(F[k_swap] - F[k_swap - 1]).max() < 0.02 * np.abs(F).max()
+    resp = sorted(col.msgs["sleeper_response"], key=lambda m: (m.step, m.sleeper_id))
+    types = [m.sleeper_type for m in resp]
+    j = types.index("innovative")
+    assert all(t == "standard" for t in types[:j]) and all(t == "innovative" for t in types[j:])
+    assert resp[j].step > 170
+    assert any(s.waiting for s in col.status), "the source never reported waiting for the missing stage"
+    assert "waiting for a replacement" in src.output
+
+
+def test_runtime_parameter_set_and_rejection():
+    d = new_domain()
+    env = ros_env(d)
+    sc = ["-p", f"overrides:=['{SHORT}']"]
+    col = Collector(d, n_responses=2)
+    src = node("axle_load_source", env, *sc, "-p", "stages:=['rail', 'sleepers', 'collector']",
+               "-p", "rate_factor:=0.005")                 # 0.15 s simulated in 30 s, until sped up
+    rail = node("rail_beam_solver", env, *sc)
+    slp = node("sleeper_solver", env, *sc)
+    try:
+        col.wait_for_step("sleeper_forces", 5, timeout=60)
+        ok = railsim(env, "param", "set", "rail_beam_solver", "method", "static")
+        assert ok.wait(30) == 0, ok.output
+        assert "successful" in ok.output
+        bad = railsim(env, "param", "set", "rail_beam_solver", "method", "quasi")
+        assert bad.wait(30) == 1
+        assert "must be one of static, dynamic" in bad.output
+        bad2 = railsim(env, "param", "set", "axle_load_source", "window", "0")
+        assert bad2.wait(30) == 1 and "window" in bad2.output
+        ro = railsim(env, "param", "set", "rail_beam_solver", "scenario", "other")
+        assert ro.wait(30) == 1 and "read-only" in ro.output.lower()
+        got = railsim(env, "param", "get", "rail_beam_solver", "method")
+        assert got.wait(30) == 0 and got.output.strip().endswith("static")
+        missing = railsim(env, "param", "set", "no_such_node", "x", "1", "--timeout", "1")
+        assert missing.wait(30) == 1 and "not found" in missing.output
+        fast = railsim(env, "param", "set", "axle_load_source", "rate_factor", "0.0")
+        assert fast.wait(30) == 0, fast.output
+        assert src.wait(90) == 0, src.output
+    finally:
+        for p in (src, rail, slp):
+            p.kill()
+        col.close()
+    srcs = [m.source for m in sorted(col.msgs["sleeper_forces"], key=lambda m: m.step)]
+    assert srcs[0].endswith("/dynamic") and srcs[-1].endswith("/static")
+    assert_each_step_once(col.msgs["sleeper_forces"], 300)
+
+
+def test_stage_killed_with_sigterm_source_reports_and_aborts():
+    d = new_domain()
+    env = ros_env(d)
+    sc = ["-p", f"overrides:=['{SHORT}']"]
+    col = Collector(d, n_responses=2)
+    src = node("axle_load_source", env, *sc, "-p", "stages:=['rail', 'sleepers', 'collector']",
+               "-p", "stage_timeout:=3.0", "-p", "rate_factor:=0.05")
+    rail = node("rail_beam_solver", env, *sc)
+    slp = node("sleeper_solver", env, *sc)
+    try:
+        col.wait_for_step("sleeper_forces", 50, timeout=60)
+        rail.signal(signal.SIGTERM)
+        assert rail.wait(20) == 143
+        t0 = time.monotonic()
+        assert src.wait(30) == 3, src.output               # aborted run: exit code 3
+        assert time.monotonic() - t0 < 15
+        assert slp.wait(20) == 0                            # stops on the source's abort
+    finally:
+        for p in (src, rail, slp):
+            p.kill()
+        col.close()
+    assert "silent" in src.output and "aborting the run" in src.output and "stage_timeout" in src.output
+    assert "run aborted by the source" in slp.output
+    assert col.status[-1].aborted
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_launcher_node_killed_stops_graph(sig):
+    d = new_domain()
+    env = ros_env(d)
+    col = Collector(d, n_responses=4)
+    la = railsim(env, "launch", "default", "--stage", "collector", "--source-param", "rate_factor=0.1")
+    try:
+        col.wait_for_step("sleeper_forces", 30, timeout=60)
+        pid = next(int(line.split("pid ")[1].rstrip(")\n")) for line in la.lines
+                   if "started rail_beam_solver" in line)
+        import os
+        os.kill(pid, sig)
+        t0 = time.monotonic()
+        rc = la.wait(40)
+        assert time.monotonic() - t0 < 30
+    finally:
+        la.kill()
+        col.close()
+    assert rc == 1, la.output
+    assert "node rail_beam_solver failed" in la.output
+    pids = [int(line.split("pid ")[1].rstrip(")\n")) for line in la.lines if "] started " in line]
+    import os
+    for p in pids:                                          # no orphans
+        assert not os.path.exists(f"/proc/{p}") or open(f"/proc/{p}/stat").read().split()[2] == "Z"
+
+
+def test_launcher_sigint_stops_every_node():
+    d = new_domain()
+    env = ros_env(d)
+    la = railsim(env, "launch", "default", "--source-param", "rate_factor=0.05")
+    t_end = time.monotonic() + 60
+    while time.monotonic() < t_end and not any("joining" in x or "waiting for stages" in x for x in la.lines):
+        time.sleep(0.1)
+    time.sleep(2.0)
+    la.signal(signal.SIGINT)
+    assert la.wait(30) == 130, la.output
+    assert "stopping on signal SIGINT" in la.output
+    import os
+    for line in la.lines:
+        if "] started " in line:
+            pid = int(line.split("pid ")[1].rstrip(")\n"))
+            assert not os.path.exists(f"/proc/{pid}")
+
+
+@pytest.mark.parametrize("executable,args,needle", [
+    ("rail_beam_solver", ["-p", "method:=quasi"], "method = 'quasi': must be one of static, dynamic"),
+    ("sleeper_solver", ["-p", "sleeper_ids:=[99]"], "sleeper_ids"),
+    ("sleeper_solver", ["-p", "sleeper_type:=concrete"], "unknown; available"),
+    ("axle_load_source", ["-p", "window:=0"], "window"),
+    ("axle_load_source", ["-p", "scenario:=/nonexistent/scenario.yaml"], "file not found"),
+    ("rail_beam_solver", ["-p", "overrides:=['track.sleeper_spacing=-1']"], "track.sleeper_spacing"),
+])
+def test_bad_parameters_and_files(executable, args, needle):
+    p = node(executable, ros_env(new_domain()), *args)
+    assert p.wait(30) == 2, p.output
+    assert needle in p.output
+    assert "Traceback" not in p.output
+
+
+def test_params_file_in_ros_format():
+    d = new_domain()
+    env = ros_env(d)
+    from ros_harness import REPO
+    pf = REPO / "config" / "params" / "graph.yaml"
+    rail = node("rail_beam_solver", env, "--params-file", str(pf))
+    try:
+        got = railsim(env, "param", "get", "rail_beam_solver", "method", "--timeout", "20")
+        assert got.wait(40) == 0, got.output + rail.output
+        import yaml
+        want = yaml.safe_load(pf.read_text())["/rail_beam_solver"]["ros__parameters"]["method"]
+        assert got.output.strip().splitlines()[-1] == want
+    finally:
+        rail.signal(signal.SIGINT)
+        rc = rail.wait(20)
+    assert rc == 130
