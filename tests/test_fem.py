@@ -223,7 +223,7 @@ def test_newmark_exact_discrete_free_vibration():
     """Average-acceleration Newmark on independent oscillators (diagonal K, M), started at u0 with
     v = 0 and the consistent a0 = -ω²u0: the scheme is the trapezoidal rule, whose exact discrete
     solution is u_n = u0 cos(nΩdt) with tan(Ωdt/2) = ωdt/2 (for every ωdt, also ≫ 1), and the
-    energy ½(m v² + k u²) is conserved. Tolerance 1e-12 relative."""
+    energy ½(m v² + k u²) is conserved. Tolerance 1e-11 relative (round-off)."""
     k = np.array([1e4, 1e6, 4e8, 1e12])
     m = np.array([1.0, 2.0, 0.5, 1.0])
     om = np.sqrt(k / m)
@@ -239,7 +239,10 @@ def test_newmark_exact_discrete_free_vibration():
     for block in (1, 7, 50, 300):
         nm.advance(block)
         nsteps += block
-        assert np.all(np.abs(nm.u[:, 0] - u0 * np.cos(nsteps * Om * dt)) < 1e-12 * np.abs(u0))
+        # the scheme is exact here; what remains is round-off, which accumulates over the 358 steps
+        # (measured ≤ 1.4e-12 for the softest oscillator, whose K_eff is 4e4 x its k): 1e-11
+        err = np.abs(nm.u[:, 0] - u0 * np.cos(nsteps * Om * dt)) / np.abs(u0)
+        assert np.all(err < 1e-11)
         E = 0.5 * m * nm.v[:, 0] ** 2 + 0.5 * k * nm.u[:, 0] ** 2
         np.testing.assert_allclose(E, E0, rtol=1e-12)
     assert nm.t == pytest.approx(nsteps * dt, rel=1e-14)

@@ -164,6 +164,28 @@ def moving_loads_add(node_y, node_w, y, Q, f):
 
 
 @njit(cache=True)
+def moving_loads_add1(node_y, node_w, y, Q, f):
+    """:func:`moving_loads_add` into a 1-D vector."""
+    n = node_y.shape[0]
+    for i in range(y.shape[0]):
+        yi = y[i]
+        if yi < node_y[0] or yi > node_y[n - 1]:
+            continue
+        e = np.searchsorted(node_y, yi, side="right") - 1
+        if e >= n - 1:
+            e = n - 2
+        h = node_y[e + 1] - node_y[e]
+        xi = (yi - node_y[e]) / h
+        x2 = xi * xi
+        x3 = x2 * xi
+        q = Q[i]
+        f[node_w[e]] += q * (1 - 3 * x2 + 2 * x3)
+        f[node_w[e] + 1] += q * h * (xi - 2 * x2 + x3)
+        f[node_w[e + 1]] += q * (3 * x2 - 2 * x3)
+        f[node_w[e + 1] + 1] += q * h * (x3 - x2)
+
+
+@njit(cache=True)
 def static_active_set(K, L, D, sw_dofs, sw_K, sw_f0, sw_g, sw_g0, active, f, u, max_iter):
     """Solve (K + Σ_active Ks) u = f + Σ_active f0 with an active-set iteration, warm-started
     from ``active``. Returns the number of iterations (max_iter + 1 if not converged)."""
@@ -198,14 +220,48 @@ def _mv2_add(Mb, x, Cb, z, y):
 
 
 @njit(cache=True, fastmath=True)
+def _mv2_add_t(MC, x, z, y):
+    """:func:`_mv2_add` with the two bands interleaved row-wise: MC[j, 2k] = M[j+k, j],
+    MC[j, 2k+1] = C[j+k, j] (contiguous per row, better locality)."""
+    n = MC.shape[0]
+    p1 = MC.shape[1] // 2
+    for j in range(n):
+        xj = x[j]
+        zj = z[j]
+        acc = y[j] + MC[j, 0] * xj + MC[j, 1] * zj
+        for k in range(1, min(p1, n - j)):
+            mk = MC[j, 2 * k]
+            ck = MC[j, 2 * k + 1]
+            y[j + k] += mk * xj + ck * zj
+            acc += mk * x[j + k] + ck * z[j + k]
+        y[j] = acc
+
+
+@njit(cache=True, fastmath=True)
+def _ldl_solve1_t(LT, invD, b):
+    """:func:`_ldl_solve1` with the factor stored row-wise LT[j, k] = L[j+k, j] and 1/D."""
+    n, p1 = LT.shape
+    for j in range(n):
+        bj = b[j]
+        for k in range(1, min(p1, n - j)):
+            b[j + k] -= LT[j, k] * bj
+        b[j] = bj * invD[j]
+    for j in range(n - 1, -1, -1):
+        acc = b[j]
+        for k in range(1, min(p1, n - j)):
+            acc -= LT[j, k] * b[j + k]
+        b[j] = acc
+
+
+@njit(cache=True, fastmath=True)
 def _ldl_solve1(L, D, b):
+    """In-place (L D Lᵀ) x = b for a 1-D b; the division by D is folded into the forward pass."""
     p1, n = L.shape
     for j in range(n):
         bj = b[j]
         for k in range(1, min(p1, n - j)):
             b[j + k] -= L[k, j] * bj
-    for j in range(n):
-        b[j] /= D[j]
+        b[j] = bj / D[j]
     for j in range(n - 1, -1, -1):
         acc = b[j]
         for k in range(1, min(p1, n - j)):
@@ -213,7 +269,7 @@ def _ldl_solve1(L, D, b):
         b[j] = acc
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def newmark_block1(nsteps, dt, beta, gamma, t0,
                    K, C, M, Kb, L, D,
                    sw_dofs, sw_K, sw_C, sw_f0, sw_g, sw_g0, active,
@@ -247,19 +303,25 @@ def newmark_block1(nsteps, dt, beta, gamma, t0,
     tmp2 = np.empty((n, 1))
     wy = np.empty(nw)
     work = np.empty_like(Kb)
-    fw = np.zeros((n, 1))
     changes_total = 0
     unsettled = 0
     rec = U_out.shape[0] > 0
     k_out = 0
+    p1 = M.shape[0]
+    MC = np.empty((n, 2 * p1))
+    for k in range(p1):
+        for j in range(n):
+            MC[j, 2 * k] = M[k, j]
+            MC[j, 2 * k + 1] = C[k, j]
+    LT = np.ascontiguousarray(L.T)
+    invD = 1.0 / D
+    for i in range(n):
+        tmpM[i] = a0 * u[i] + a2 * v[i] + a3 * a[i]
+        tmpC[i] = a1 * u[i] + a4 * v[i] + a5 * a[i]
+        base[i] = 0.0
     for s in range(1, nsteps + 1):
         t = t0 + s * dt
         frac = s / nsteps
-        for i in range(n):
-            tmpM[i] = a0 * u[i] + a2 * v[i] + a3 * a[i]
-            tmpC[i] = a1 * u[i] + a4 * v[i] + a5 * a[i]
-        for i in range(n):
-            base[i] = 0.0
         for k in range(r):
             hk = H0[k, 0] + (H1[k, 0] - H0[k, 0]) * frac
             if hk != 0.0:
@@ -268,18 +330,30 @@ def newmark_block1(nsteps, dt, beta, gamma, t0,
         if nw > 0:
             for i in range(nw):
                 wy[i] = wy0[i] + wspeed * t
-            moving_loads_add(node_y, node_w, wy, wQ, fw)
+            moving_loads_add1(node_y, node_w, wy, wQ, base)
+        _mv2_add_t(MC, tmpM, tmpC, base)
+        if ns == 0:                 # linear: solve in place, no active-set iteration
+            _ldl_solve1_t(LT, invD, base)
             for i in range(n):
-                if fw[i, 0] != 0.0:
-                    base[i] += fw[i, 0]
-                    fw[i, 0] = 0.0
-        _mv2_add(M, tmpM, C, tmpC, base)
+                ui = base[i]
+                anew = a0 * (ui - u[i]) - a2 * v[i] - a3 * a[i]
+                vi = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * anew)
+                u[i] = ui
+                v[i] = vi
+                a[i] = anew
+                tmpM[i] = a0 * ui + a2 * vi + a3 * anew
+                tmpC[i] = a1 * ui + a4 * vi + a5 * anew
+                base[i] = 0.0
+            if rec and s % out_every == 0:
+                for i in range(n):
+                    U_out[k_out, i] = u[i]
+                    V_out[k_out, i] = v[i]
+                    A_out[k_out, i] = a[i]
+                k_out += 1
+            continue
         for it in range(max_iter + 1):
             for i in range(n):
                 rhs[i] = base[i]
-            if ns == 0:
-                _ldl_solve1(L, D, rhs)
-                break
             for i in range(n):
                 rhs2[i, 0] = rhs[i]
                 tmp2[i, 0] = tmpC[i]
@@ -287,7 +361,7 @@ def newmark_block1(nsteps, dt, beta, gamma, t0,
             switch_loads_add(sw_dofs, sw_f0, active, rhs2)
             for i in range(n):
                 rhs[i] = rhs2[i, 0]
-            _ldl_solve1(L, D, rhs)
+            _ldl_solve1_t(LT, invD, rhs)
             for i in range(n):
                 rhs2[i, 0] = rhs[i]
             ch = update_active(sw_dofs, sw_g, sw_g0, rhs2, active)
@@ -298,13 +372,21 @@ def newmark_block1(nsteps, dt, beta, gamma, t0,
             add_switchables(work, sw_dofs, sw_K, active, 1.0)
             add_switchables(work, sw_dofs, sw_C, active, a1)
             ldl_factor(work, L, D)
+            LT[:, :] = L.T
+            for i in range(n):
+                invD[i] = 1.0 / D[i]
             if it == max_iter:
                 unsettled += 1
-        for i in range(n):
-            anew = a0 * (rhs[i] - u[i]) - a2 * v[i] - a3 * a[i]
-            v[i] = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * anew)
+        for i in range(n):         # update, and prepare the next step's terms in the same pass
+            ui = rhs[i]
+            anew = a0 * (ui - u[i]) - a2 * v[i] - a3 * a[i]
+            vi = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * anew)
+            u[i] = ui
+            v[i] = vi
             a[i] = anew
-            u[i] = rhs[i]
+            tmpM[i] = a0 * ui + a2 * vi + a3 * anew
+            tmpC[i] = a1 * ui + a4 * vi + a5 * anew
+            base[i] = 0.0
         if rec and s % out_every == 0:
             for i in range(n):
                 U_out[k_out, i] = u[i]
@@ -335,50 +417,73 @@ def _mv2_add_cols(Mb, X, Cb, Z, Y):
 
 
 @njit(cache=True, fastmath=True)
-def newmark_multi(every, nout, dt, beta, gamma, C, M, L, D, u, v, a, P, H, U_out, V_out, A_out):
+def newmark_multi(every, nout, dt, beta, gamma, C, M, L, D, u, v, a, Prow, Pval, H, U_out, V_out, A_out):
     """Linear Newmark for m load cases sharing the matrices (no unilateral supports).
 
     ``L, D`` factor K + a0 M + a1 C. Runs ``nout`` output steps of ``every`` internal steps;
-    the load is P h(t) with h interpolated linearly between the rows of H (nout + 1, r, m), row 0
-    at the current time. States (n, m) in place; if U_out (nout, m, n) has rows, the state after
-    output step k is written to U_out[k] (and V_out[k], A_out[k] when those have rows).""" 
+    the load is P h(t), P given by its non-zero rows ``Prow`` and their values ``Pval`` (k, r),
+    h interpolated linearly between the rows of H (nout + 1, r, m), row 0 at the current time.
+    States (n, m) in place; if U_out (nout, m, n) has rows, the state after output step k is
+    written to U_out[k] (and V_out[k], A_out[k] when those have rows)."""
     n, m = u.shape
-    r = P.shape[1]
+    r = Pval.shape[1]
     a0 = 1.0 / (beta * dt * dt)
     a1 = gamma / (beta * dt)
     a2 = 1.0 / (beta * dt)
     a3 = 1.0 / (2.0 * beta) - 1.0
     a4 = gamma / beta - 1.0
     a5 = dt / 2.0 * (gamma / beta - 2.0)
-    rhs = np.empty((n, m))
+    rhs = np.zeros((n, m))
     tmpM = np.empty((n, m))
     tmpC = np.empty((n, m))
     h = np.empty((r, m))
     rec_u = U_out.shape[0] > 0
     rec_v = V_out.shape[0] > 0
     rec_a = A_out.shape[0] > 0
+    invD = 1.0 / D
+    for i in range(n):
+        for c in range(m):
+            tmpM[i, c] = a0 * u[i, c] + a2 * v[i, c] + a3 * a[i, c]
+            tmpC[i, c] = a1 * u[i, c] + a4 * v[i, c] + a5 * a[i, c]
     for k in range(nout):
         for s in range(1, every + 1):
             frac = s / every
             for q in range(r):
                 for c in range(m):
                     h[q, c] = H[k, q, c] + (H[k + 1, q, c] - H[k, q, c]) * frac
-            for i in range(n):
-                for c in range(m):
-                    acc = 0.0
-                    for q in range(r):
-                        acc += P[i, q] * h[q, c]
-                    rhs[i, c] = acc
-                    tmpM[i, c] = a0 * u[i, c] + a2 * v[i, c] + a3 * a[i, c]
-                    tmpC[i, c] = a1 * u[i, c] + a4 * v[i, c] + a5 * a[i, c]
+            for t in range(Prow.shape[0]):
+                i = Prow[t]
+                for q in range(r):
+                    pv = Pval[t, q]
+                    for c in range(m):
+                        rhs[i, c] += pv * h[q, c]
             _mv2_add_cols(M, tmpM, C, tmpC, rhs)
-            ldl_solve(L, D, rhs)
+            # L D Lᵀ solve, columns innermost
+            p1 = L.shape[0]
+            for j in range(n):
+                dj = invD[j]
+                for kk in range(1, min(p1, n - j)):
+                    l = L[kk, j]
+                    for c in range(m):
+                        rhs[j + kk, c] -= l * rhs[j, c]
+                for c in range(m):
+                    rhs[j, c] *= dj
+            for j in range(n - 1, -1, -1):
+                for kk in range(1, min(p1, n - j)):
+                    l = L[kk, j]
+                    for c in range(m):
+                        rhs[j, c] -= l * rhs[j + kk, c]
             for i in range(n):
                 for c in range(m):
-                    anew = a0 * (rhs[i, c] - u[i, c]) - a2 * v[i, c] - a3 * a[i, c]
-                    v[i, c] += dt * ((1.0 - gamma) * a[i, c] + gamma * anew)
+                    ui = rhs[i, c]
+                    anew = a0 * (ui - u[i, c]) - a2 * v[i, c] - a3 * a[i, c]
+                    vi = v[i, c] + dt * ((1.0 - gamma) * a[i, c] + gamma * anew)
+                    u[i, c] = ui
+                    v[i, c] = vi
                     a[i, c] = anew
-                    u[i, c] = rhs[i, c]
+                    tmpM[i, c] = a0 * ui + a2 * vi + a3 * anew
+                    tmpC[i, c] = a1 * ui + a4 * vi + a5 * anew
+                    rhs[i, c] = 0.0
         for i in range(n):
             for c in range(m):
                 if rec_u:
@@ -390,40 +495,54 @@ def newmark_multi(every, nout, dt, beta, gamma, C, M, L, D, u, v, a, P, H, U_out
 
 
 @njit(cache=True, fastmath=True)
-def newmark_hist1(every, nout, dt, beta, gamma, C, M, L, D, u, v, a, P, H, U_out, V_out, A_out):
+def newmark_hist1(every, nout, dt, beta, gamma, C, M, L, D, u, v, a, Prow, Pval, H, U_out, V_out, A_out):
     """:func:`newmark_multi` for a single load case with 1-D state (faster for few cases):
     H has shape (nout + 1, r), the outputs (nout, n) (or 0 rows: not recorded)."""
     n = u.shape[0]
-    r = P.shape[1]
+    r = Pval.shape[1]
     a0 = 1.0 / (beta * dt * dt)
     a1 = gamma / (beta * dt)
     a2 = 1.0 / (beta * dt)
     a3 = 1.0 / (2.0 * beta) - 1.0
     a4 = gamma / beta - 1.0
     a5 = dt / 2.0 * (gamma / beta - 2.0)
-    rhs = np.empty(n)
+    p1 = M.shape[0]
+    MC = np.empty((n, 2 * p1))
+    for q in range(p1):
+        for j in range(n):
+            MC[j, 2 * q] = M[q, j]
+            MC[j, 2 * q + 1] = C[q, j]
+    LT = np.ascontiguousarray(L.T)
+    invD = 1.0 / D
+    rhs = np.zeros(n)
     tmpM = np.empty(n)
     tmpC = np.empty(n)
     h = np.empty(r)
+    for i in range(n):
+        tmpM[i] = a0 * u[i] + a2 * v[i] + a3 * a[i]
+        tmpC[i] = a1 * u[i] + a4 * v[i] + a5 * a[i]
     for k in range(nout):
         for s in range(1, every + 1):
             frac = s / every
             for q in range(r):
                 h[q] = H[k, q] + (H[k + 1, q] - H[k, q]) * frac
-            for i in range(n):
+            for t in range(Prow.shape[0]):
                 acc = 0.0
                 for q in range(r):
-                    acc += P[i, q] * h[q]
-                rhs[i] = acc
-                tmpM[i] = a0 * u[i] + a2 * v[i] + a3 * a[i]
-                tmpC[i] = a1 * u[i] + a4 * v[i] + a5 * a[i]
-            _mv2_add(M, tmpM, C, tmpC, rhs)
-            _ldl_solve1(L, D, rhs)
+                    acc += Pval[t, q] * h[q]
+                rhs[Prow[t]] += acc
+            _mv2_add_t(MC, tmpM, tmpC, rhs)
+            _ldl_solve1_t(LT, invD, rhs)
             for i in range(n):
-                anew = a0 * (rhs[i] - u[i]) - a2 * v[i] - a3 * a[i]
-                v[i] += dt * ((1.0 - gamma) * a[i] + gamma * anew)
+                ui = rhs[i]
+                anew = a0 * (ui - u[i]) - a2 * v[i] - a3 * a[i]
+                vi = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * anew)
+                u[i] = ui
+                v[i] = vi
                 a[i] = anew
-                u[i] = rhs[i]
+                tmpM[i] = a0 * ui + a2 * vi + a3 * anew
+                tmpC[i] = a1 * ui + a4 * vi + a5 * anew
+                rhs[i] = 0.0
         if U_out.shape[0] > 0:
             U_out[k] = u
         if V_out.shape[0] > 0:

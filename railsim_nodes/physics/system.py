@@ -232,16 +232,18 @@ class NewmarkSolver:
         sys = self.sys
         nout, m = H.shape[0] - 1, self.u.shape[1]
         out = {k: np.empty((nout if k in record else 0, m, sys.n)) for k in ("u", "v", "a")}
+        rows = np.flatnonzero(np.any(P != 0.0, axis=1)).astype(np.int64)
+        Pval = np.ascontiguousarray(P[rows])
         if m <= 4:      # few cases: column by column with contiguous 1-D state is faster
             for c in range(m):
                 u, v, a = (np.ascontiguousarray(x[:, c]) for x in (self.u, self.v, self.a))
                 kernels.newmark_hist1(every, nout, self.dt, self.beta, self.gamma, sys.C, sys.M,
-                                      self.L, self.D, u, v, a, P, np.ascontiguousarray(H[:, :, c]),
+                                      self.L, self.D, u, v, a, rows, Pval, np.ascontiguousarray(H[:, :, c]),
                                       out["u"][:, c], out["v"][:, c], out["a"][:, c])
                 self.u[:, c], self.v[:, c], self.a[:, c] = u, v, a
         else:
             kernels.newmark_multi(every, nout, self.dt, self.beta, self.gamma, sys.C, sys.M,
-                                  self.L, self.D, self.u, self.v, self.a, P,
+                                  self.L, self.D, self.u, self.v, self.a, rows, Pval,
                                   np.ascontiguousarray(H), out["u"], out["v"], out["a"])
         self.t += nout * every * self.dt
         return out
