@@ -27,6 +27,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/launch", tree("launch/*.launch.py")),
+        share("config/params", "config/params/*.yaml"),
         share("config/rails", "config/rails/*.yaml"),
         share("config/pads", "config/pads/*.yaml"),
         share("config/ballast", "config/ballast/*.yaml"),

@@ -66,7 +66,7 @@ def test_equilibrium_in_results(batch):
         big = Fw > 1e3
         np.testing.assert_allclose((pm * area)[big], 2 * Fw[big], rtol=1e-4)
         # mean-free pressure has zero bearing-area mean at every step
-        pmf = a[f"sleeper_{tn}_dynamic_p_mean_free"]
+        pmf = a[f"sleeper_{tn}_dynamic_p"] - a[f"sleeper_{tn}_dynamic_p_mean"][..., None]
         b = spec.width_bottom(a[f"sleeper_{tn}_y"])
         resid = np.trapezoid(pmf * b, a[f"sleeper_{tn}_y"], axis=-1) / area
         assert np.abs(resid).max() < 1e-9 * np.abs(pmf).max() + 1e-6

@@ -130,7 +130,6 @@ def _collect(sc, model, rail, dist, sleepers, watched):
             for k in ("w", "p", "M", "V", "p_mean", "dp"):
                 arrays[pre + k] = res[k]
             arrays[pre + "p_envelope"] = analysis.envelope(res["p"])
-            arrays[pre + "p_mean_free"] = analysis.mean_free(res["p"], res["p_mean"])
             arrays[f"sleeper_{tn}_y"] = res["y"]
             arrays[f"sleeper_{tn}_rail_seats"] = np.array(sc.sleeper_types[tn].rail_seats)
     summary["sleepers"] = ssum
@@ -165,7 +164,7 @@ def write_outputs(arrays, summary, out: Path, figures=True, progress: Progress |
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     finish_summary(summary)
-    np.savez_compressed(out / "results.npz", **arrays)
+    np.savez(out / "results.npz", **arrays)          # uncompressed: float64 data barely compresses
     written = ["summary.json", "results.npz"]
     if figures:
         from . import figures as figs

@@ -13,6 +13,11 @@ import numpy as np  # noqa: E402
 KN, KPA, MM = 1e-3, 1e-3, 1e3
 
 
+def _mean_free(arrays, tn, m):
+    """Mean-free pressure p - p_mean (nt, n_watched, ny), Pa."""
+    return arrays[f"sleeper_{tn}_{m}_p"] - arrays[f"sleeper_{tn}_{m}_p_mean"][..., None]
+
+
 def _save(fig, out, name):
     fig.tight_layout()
     fig.savefig(Path(out) / name, dpi=110)
@@ -98,7 +103,7 @@ def mean_free_map(arrays, summary, out):
     for c, tn in enumerate(types):
         m = _method(arrays, tn)
         y = arrays[f"sleeper_{tn}_y"]
-        pmf = arrays[f"sleeper_{tn}_{m}_p_mean_free"][:, 0] * KPA
+        pmf = _mean_free(arrays, tn, m)[:, 0] * KPA
         lim = np.abs(pmf).max() or 1.0
         im = ax[0, c].pcolormesh(y, t, pmf, cmap="RdBu_r", vmin=-lim, vmax=lim, shading="auto")
         for r in arrays[f"sleeper_{tn}_rail_seats"]:
@@ -119,7 +124,7 @@ def type_comparison(arrays, summary, out):
         ax[0].plot(y, env * KPA, label=f"{tn} (max {env.max() * KPA:.1f} kPa)")
         p = arrays[f"sleeper_{tn}_{m}_p"][:, 0]
         k = int(np.argmax(p.max(axis=1)))
-        pmf = arrays[f"sleeper_{tn}_{m}_p_mean_free"][k, 0]
+        pmf = _mean_free(arrays, tn, m)[k, 0]
         ax[1].plot(y, pmf * KPA, label=f"{tn}, t = {arrays['t'][k]:.3f} s")
     ax[0].set(xlabel="y along the sleeper [m]", ylabel="max pressure over time [kPa]", title="Pressure envelope")
     ax[1].set(xlabel="y along the sleeper [m]", ylabel="p - p_mean [kPa]", title="Mean-free pressure at peak load")

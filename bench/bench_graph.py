@@ -1,0 +1,98 @@
+"""The default scenario three ways in one command: in-process batch, the node graph in one
+process, the node graph as separate processes (real DDS, private ROS_DOMAIN_ID, loopback only).
+Prints wall time, steps/s, the ratio to the batch and peak RSS per process; writes
+bench/results/graph.json. Targets (reported, never asserted): batch without figures ≤ 3 s;
+multi-process graph incl. start-up ≤ 10 s and, without start-up, within 5x of the batch.
+
+    .venv/bin/python bench/bench_graph.py
+"""
+from __future__ import annotations
+
+import json
+import os
+import random
+import re
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+
+from railsim_nodes.physics.batch import run_batch  # noqa: E402
+from railsim_nodes.physics.config import load_scenario  # noqa: E402
+
+
+def rss_mb(who=resource.RUSAGE_SELF):
+    return resource.getrusage(who).ru_maxrss / 1024.0
+
+
+def run_cmd(args, domain):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               PYTHONUNBUFFERED="1")
+    t0 = time.perf_counter()
+    p = subprocess.run([sys.executable, "-m", "railsim_nodes.cli", *args], env=env, capture_output=True,
+                       text=True, timeout=600)
+    wall = time.perf_counter() - t0
+    if p.returncode != 0:
+        raise SystemExit(f"{args} failed ({p.returncode}):\n{p.stdout}\n{p.stderr}")
+    m = re.search(r"run complete: (\d+) steps acknowledged .* in ([0-9.]+) s", p.stdout + p.stderr)
+    return wall, (int(m.group(1)), float(m.group(2))) if m else (None, None)
+
+
+def main():
+    sc = load_scenario("default")
+    steps = sc.n_output + 1
+    run_batch(sc)                                     # warm-up (JIT cache, imports)
+    best = None
+    for _ in range(3):
+        t0 = time.perf_counter()
+        _, summary = run_batch(sc)
+        dt = time.perf_counter() - t0
+        best = dt if best is None else min(best, dt)
+    rss_batch = rss_mb()
+    t0 = time.perf_counter()
+    cold = subprocess.run([sys.executable, "-m", "railsim_nodes.cli", "batch", "default", "--out",
+                           str(HERE / "results" / "batch_default"), "--no-figures", "--quiet"], timeout=600)
+    cold_wall = time.perf_counter() - t0
+    assert cold.returncode == 0
+    domain = random.randrange(60, 100)
+    inproc_wall, (n1, inproc_run) = run_cmd(["launch", "default", "--in-process"], domain)
+    rss_inproc = rss_mb(resource.RUSAGE_CHILDREN)
+    multi_wall, (n2, multi_run) = run_cmd(["launch", "default"], domain + 1)
+    rss_children = rss_mb(resource.RUSAGE_CHILDREN)
+    rows = [
+        ("batch in-process (warm, best of 3)", best, best, 1.0),
+        ("batch command (cold process)", cold_wall, None, None),
+        ("graph, one process", inproc_wall, inproc_run, inproc_run / best),
+        ("graph, separate processes", multi_wall, multi_run, multi_run / best),
+    ]
+    print(f"default scenario: {steps} output steps (rail dynamic + static, 2 sleeper types x static+dynamic in the "
+          "batch; rail dynamic + 2 sleeper types dynamic in the graph)\n")
+    print(f"{'how':<38} {'wall s':>8} {'run s':>8} {'steps/s':>9} {'run/batch':>10}")
+    for name, wall, run, ratio in rows:
+        sps = f"{steps / run:9.0f}" if run else f"{'':>9}"
+        print(f"{name:<38} {wall:8.2f} {run if run else float('nan'):8.2f} {sps} "
+              f"{ratio if ratio else float('nan'):10.2f}")
+    targets = [("batch (no figures) <= 3 s", best <= 3.0),
+               ("multi-process graph incl. start-up <= 10 s", multi_wall <= 10.0),
+               ("multi-process graph run within 5x of batch", multi_run / best <= 5.0)]
+    print()
+    for t, ok in targets:
+        print(f"{'PASS' if ok else 'MISS'}  {t}")
+    print(f"\npeak RSS: batch process {rss_batch:.0f} MB (summary says {summary['peak_rss_MiB']:.0f} MiB); "
+          f"largest child process {rss_children:.0f} MB (limit 1024)")
+    out = HERE / "results"
+    out.mkdir(exist_ok=True)
+    (out / "graph.json").write_text(json.dumps({
+        "steps": steps, "batch_s": best, "batch_cold_command_s": cold_wall,
+        "graph_in_process_wall_s": inproc_wall, "graph_in_process_run_s": inproc_run,
+        "graph_processes_wall_s": multi_wall, "graph_processes_run_s": multi_run,
+        "peak_rss_batch_MB": rss_batch, "peak_rss_largest_child_MB": rss_children,
+        "targets": {t: ok for t, ok in targets}}, indent=2))
+
+
+if __name__ == "__main__":
+    main()
