@@ -252,3 +252,22 @@ def test_params_file_in_ros_format():
         rail.signal(signal.SIGINT)
         rc = rail.wait(20)
     assert rc == 130
+
+
+def _tx_packets_off_loopback():
+    total = 0
+    for line in open("/proc/net/dev").read().splitlines()[2:]:
+        name, data = line.split(":", 1)
+        if name.strip() != "lo":
+            total += int(data.split()[9])
+    return total
+
+
+def test_dds_traffic_stays_on_loopback():
+    """A whole graph run sends (practically) nothing on any interface but lo: DDS discovery
+    multicast would be dozens of packets per second per participant."""
+    before = _tx_packets_off_loopback()
+    p = railsim(ros_env(new_domain()), "launch", "default", "--set", "run.duration=0.2")
+    assert p.wait(120) == 0, p.output
+    sent = _tx_packets_off_loopback() - before
+    assert sent <= 5, f"{sent} packets left on non-loopback interfaces during the run"
