@@ -151,7 +151,8 @@ def test_runtime_parameter_set_and_rejection():
     assert_each_step_once(col.msgs["sleeper_forces"], 300)
 
 
-def test_stage_killed_with_sigterm_source_reports_and_aborts():
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_stage_killed_source_reports_and_aborts(sig):
     d = new_domain()
     env = ros_env(d)
     sc = ["-p", f"overrides:=['{SHORT}']"]
@@ -162,8 +163,8 @@ def test_stage_killed_with_sigterm_source_reports_and_aborts():
     slp = node("sleeper_solver", env, *sc)
     try:
         col.wait_for_step("sleeper_forces", 50, timeout=60)
-        rail.signal(signal.SIGTERM)
-        assert rail.wait(20) == 143
+        rail.signal(sig)
+        assert rail.wait(20) == (143 if sig == signal.SIGTERM else -9)
         t0 = time.monotonic()
         assert src.wait(30) == 3, src.output               # aborted run: exit code 3
         assert time.monotonic() - t0 < 15
