@@ -112,8 +112,37 @@ def main(argv=None):
     pa.add_argument("name")
     pa.add_argument("value", nargs="?")
     pa.add_argument("--timeout", type=float, default=5.0)
+    vw = sub.add_parser("view", help="convert a recording (.mcap) to a Rerun .rrd and/or show it")
+    vw.add_argument("recording")
+    vw.add_argument("--out", help="output .rrd (default: next to the recording)")
+    vw.add_argument("--open", action="store_true", help="open the native viewer (only where a display exists)")
+    vw.add_argument("--serve", action="store_true", help="serve the web viewer on 127.0.0.1")
+    vw.add_argument("--web-port", type=int, default=9090)
+    vw.add_argument("--grpc-port", type=int, default=9876)
+    rp = sub.add_parser("report", help="summary.json and figures computed from a recording")
+    rp.add_argument("recording")
+    rp.add_argument("--out", required=True)
+    rc = sub.add_parser("recover", help="rewrite a recording cut short (e.g. by SIGKILL) into a complete file")
+    rc.add_argument("recording")
+    rc.add_argument("output", nargs="?", help="default: <name>.recovered.mcap")
     args = ap.parse_args(argv)
-    return {"batch": _batch, "launch": _launch, "param": _param}[args.cmd](args)
+    return {"batch": _batch, "launch": _launch, "param": _param, "view": _view, "report": _report,
+            "recover": _recover}[args.cmd](args)
+
+
+def _view(args):
+    from .viz.view import view_main
+    return view_main(args)
+
+
+def _report(args):
+    from .recording.report import report_main
+    return report_main(args)
+
+
+def _recover(args):
+    from .recording.recover import recover_main
+    return recover_main(args)
 
 
 if __name__ == "__main__":

@@ -167,8 +167,9 @@ class ParameterError(Exception):
 class Acker:
     """Publishes this node's stage progress on /railsim/ack after each step and as a heartbeat."""
 
-    def __init__(self, node: Node, stage):
+    def __init__(self, node: Node, stage, messages_per_step=0, topics=()):
         self.node, self.stage = node, stage
+        self.messages_per_step, self.topics = int(messages_per_step), list(topics)
         self.pub = node.create_publisher(StepAck, TOPIC_ACK, control_qos())
         self.last = -1
         self.last_t = 0.0
@@ -184,6 +185,8 @@ class Acker:
         m.step = self.last
         m.node = self.node.get_fully_qualified_name()
         m.stage = self.stage
+        m.messages_per_step = self.messages_per_step
+        m.topics = self.topics
         self.pub.publish(m)
 
 

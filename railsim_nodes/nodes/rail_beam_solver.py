@@ -56,7 +56,8 @@ class RailBeamSolver(StageNode):
         self.source = f"{self.get_name()}/{self.method}"
         self.f_pub = self.create_publisher(SleeperForces, TOPIC_SLEEPER_FORCES, data_qos(p["history"]))
         self.s_pub = self.create_publisher(RailState, TOPIC_RAIL_STATE, data_qos(p["history"]))
-        self.setup_stage(p["stage"])
+        self.setup_stage(p["stage"], 2 if self.publish_state else 1,
+                         [TOPIC_SLEEPER_FORCES] + ([TOPIC_RAIL_STATE] if self.publish_state else []))
         self.create_subscription(AxleLoads, TOPIC_AXLE_LOADS, self.on_input, data_qos(p["history"]))
         self.get_logger().info(f"{self.method} rail, {self.sc.rail_solver['foundation']} foundation, "
                                f"{len(self.model.node_y)} nodes, {self.model.n_sleepers} sleepers")
@@ -69,6 +70,8 @@ class RailBeamSolver(StageNode):
             self.initialised = False            # next step resets at the current loads
         elif name == "publish_rail_state":
             self.publish_state = value
+            self.acker.messages_per_step = 2 if value else 1
+            self.acker.topics = [TOPIC_SLEEPER_FORCES] + ([TOPIC_RAIL_STATE] if value else [])
 
     # ------------------------------------------------------------------ stage interface
     def _every(self, msg):

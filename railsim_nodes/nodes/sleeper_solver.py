@@ -59,7 +59,7 @@ class SleeperSolver(StageNode):
         self.method = p["method"]
         self._build()
         self.pub = self.create_publisher(SleeperResponse, TOPIC_SLEEPER_RESPONSE, data_qos(p["history"] * len(ids)))
-        self.setup_stage(p["stage"])
+        self.setup_stage(p["stage"], len(ids), [TOPIC_SLEEPER_RESPONSE])
         self.create_subscription(SleeperForces, TOPIC_SLEEPER_FORCES, self.on_input, data_qos(p["history"]))
         self.get_logger().info(f"{self.method} {self.type_name} sleeper(s) {self.ids}, "
                                f"{len(self.model.y)} nodes each")

@@ -16,9 +16,9 @@ class StageNode(Node):
     implement ``reset(prev, msg)`` (initialise at the step before ``msg``; ``prev`` is that step's
     input if known) and ``process(msg)`` (compute and publish step ``msg.step``)."""
 
-    def setup_stage(self, stage):
+    def setup_stage(self, stage, messages_per_step=0, topics=()):
         self.stage = stage
-        self.acker = Acker(self, stage)
+        self.acker = Acker(self, stage, messages_per_step, topics)
         self.pending = {}          # step -> input message, waiting to be processed
         self.next_step = None      # first step this node has to produce (from the run status)
         self.initialised = False
