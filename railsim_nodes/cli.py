@@ -67,6 +67,41 @@ def _launch(args):
     return run_processes(specs, child_env(args.multi_host))
 
 
+def _run(args):
+    """Main job: the scenario through the multi-process graph with the recorder and the Rerun
+    bridge, then summary.json and figures computed from the recording."""
+    from pathlib import Path
+    from .graph import build_graph
+    from .launcher import child_env, run_processes
+    from .physics.config import ConfigError, load_scenario
+    try:
+        sc = load_scenario(args.scenario, args.set)
+    except ConfigError as e:
+        return _config_error(e)
+    out = Path(args.out).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    mcap, rrd = out / "run.mcap", out / "run.rrd"
+    for f in (mcap, rrd):
+        if f.exists():
+            f.unlink()
+    specs = build_graph(sc, args.scenario, args.set, record=mcap, rerun=rrd)
+    code = run_processes(specs, child_env(args.multi_host))
+    if code != 0:
+        print(f"railsim run: the graph failed (exit {code}); what was recorded is in {mcap}", file=sys.stderr)
+        return code
+    from .recording.report import report_main
+    code = report_main(argparse.Namespace(recording=str(mcap), out=str(out)))
+    if code == 0:
+        print(f"railsim run: results in {out}: run.mcap, run.rrd, summary.json and the figures")
+        if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
+            from .viz.view import open_viewer
+            open_viewer(rrd)
+        else:
+            print(f"railsim run: no display here; look at the results with `rerun {rrd}` or "
+                  f"`railsim view {mcap} --serve`")
+    return code
+
+
 def _kv(text):
     import yaml
     k, _, v = text.partition("=")
@@ -112,6 +147,11 @@ def main(argv=None):
     pa.add_argument("name")
     pa.add_argument("value", nargs="?")
     pa.add_argument("--timeout", type=float, default=5.0)
+    rn = sub.add_parser("run", help="main job: graph + recorder + Rerun bridge, then report (summary, figures)")
+    rn.add_argument("scenario", nargs="?", default="default")
+    rn.add_argument("--out", required=True, help="output folder for run.mcap, run.rrd, summary.json, figures")
+    rn.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    rn.add_argument("--multi-host", action="store_true")
     vw = sub.add_parser("view", help="convert a recording (.mcap) to a Rerun .rrd and/or show it")
     vw.add_argument("recording")
     vw.add_argument("--out", help="output .rrd (default: next to the recording)")
@@ -127,7 +167,7 @@ def main(argv=None):
     rc.add_argument("output", nargs="?", help="default: <name>.recovered.mcap")
     args = ap.parse_args(argv)
     return {"batch": _batch, "launch": _launch, "param": _param, "view": _view, "report": _report,
-            "recover": _recover}[args.cmd](args)
+            "recover": _recover, "run": _run}[args.cmd](args)
 
 
 def _view(args):

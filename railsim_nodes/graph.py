@@ -33,16 +33,19 @@ def sleeper_stage(type_name):
 
 
 def build_graph(sc, scenario_arg, overrides=(), rail_method=None, sleeper_method=None, types=None,
-                extra_stages=(), source_params=None):
+                extra_stages=(), source_params=None, record=None, rerun=None):
     """Node specs for scenario ``sc`` (loaded) referred to as ``scenario_arg`` on the command line:
     one axle-load source, one rail solver (the scenario's ``rail.feeds_sleepers`` method unless
-    given) and one sleeper solver per compared sleeper type for the watched sleepers."""
+    given) and one sleeper solver per compared sleeper type for the watched sleepers; with
+    ``record`` (an .mcap path) an mcap_recorder and with ``rerun`` (an .rrd path) a rerun_bridge,
+    both flow-control stages so that they see every step."""
     ov = [s for s in overrides] or [""]
     rail_method = rail_method or sc.rail_solver["feeds_sleepers"]
     sleeper_method = sleeper_method or sc.sleeper_solver["methods"][-1]
     types = list(types or sc.sleeper_solver["types"])
     watched = list(sc.sleeper_solver["watched"])
-    stages = ["rail"] + ([sleeper_stage(t) for t in types] if watched else []) + list(extra_stages)
+    stages = (["rail"] + ([sleeper_stage(t) for t in types] if watched else []) + list(extra_stages)
+              + (["recorder"] if record else []) + (["viewer"] if rerun else []))
     nodes = [NodeSpec("axle_load_source", "axle_load_source",
                       {"scenario": scenario_arg, "overrides": ov, "stages": stages, **(source_params or {})}),
              NodeSpec("rail_beam_solver", "rail_beam_solver",
@@ -53,4 +56,9 @@ def build_graph(sc, scenario_arg, overrides=(), rail_method=None, sleeper_method
                                   {"scenario": scenario_arg, "overrides": ov, "sleeper_type": t,
                                    "sleeper_ids": watched, "method": sleeper_method,
                                    "stage": sleeper_stage(t)}))
+    if record:
+        nodes.append(NodeSpec("mcap_recorder", "mcap_recorder",
+                              {"output": str(record), "stage": "recorder", "scenario": scenario_arg, "overrides": ov}))
+    if rerun:
+        nodes.append(NodeSpec("rerun_bridge", "rerun_bridge", {"output": str(rerun), "mode": "save", "stage": "viewer"}))
     return nodes
