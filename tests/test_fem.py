@@ -117,23 +117,33 @@ def _random_band_spd(n, p, seed):
 
 @pytest.mark.parametrize("p", [0, 3, 4])
 def test_band_storage_matvec_and_ldl(p):
-    """band_to_dense, band_matvec, kernels.band_mv_add, ldl_factor/ldl_solve vs dense numpy
-    (1e-12 relative), with several right-hand sides."""
+    """band_to_dense, band_matvec, the time-loop kernels (_mv2_add_cols, _mv2_add_t,
+    _ldl_solve1_t) and ldl_factor/ldl_solve vs dense numpy (1e-12 relative), several RHS."""
     n = 57
     A, ab = _random_band_spd(n, p, seed=p)
     np.testing.assert_array_equal(fem.band_to_dense(ab), A)
     rng = np.random.default_rng(10 + p)
     x = rng.normal(size=(n, 3))
     np.testing.assert_allclose(fem.band_matvec(ab, x), A @ x, rtol=1e-13, atol=1e-13)
+    A2, ab2 = _random_band_spd(n, p, seed=p + 7)
+    z = rng.normal(size=(n, 3))
     y = np.ones((n, 3))
-    kernels.band_mv_add(ab, x, y, 2.5)
-    np.testing.assert_allclose(y, 1 + 2.5 * A @ x, rtol=1e-13, atol=1e-13)
+    kernels._mv2_add_cols(ab, x, ab2, z, y)                 # Y += M X + C Z, columns innermost
+    np.testing.assert_allclose(y, 1 + A @ x + A2 @ z, rtol=1e-13, atol=1e-13)
+    MC = np.empty((n, 2 * (p + 1)))
+    MC[:, 0::2], MC[:, 1::2] = ab.T, ab2.T                  # row-wise interleaved bands
+    y1 = np.ones(n)
+    kernels._mv2_add_t(MC, x[:, 0].copy(), z[:, 0].copy(), y1)
+    np.testing.assert_allclose(y1, 1 + A @ x[:, 0] + A2 @ z[:, 0], rtol=1e-13, atol=1e-13)
     L, D = np.empty_like(ab), np.empty(n)
     minpiv = kernels.ldl_factor(ab, L, D)
     assert minpiv > 0
     b = x.copy()
     kernels.ldl_solve(L, D, b)
     np.testing.assert_allclose(b, np.linalg.solve(A, x), rtol=1e-12, atol=1e-14)
+    b1 = x[:, 0].copy()
+    kernels._ldl_solve1_t(np.ascontiguousarray(L.T), 1.0 / D, b1)
+    np.testing.assert_allclose(b1, np.linalg.solve(A, x[:, 0]), rtol=1e-12, atol=1e-14)
 
 
 def test_ldl_detects_indefinite():

@@ -62,22 +62,6 @@ def ldl_solve(L, D, b):
 
 
 @njit(cache=True)
-def band_mv_add(ab, x, y, scale):
-    """y += scale * A x for symmetric lower band A; x, y of shape (n, m)."""
-    p1, n = ab.shape
-    m = x.shape[1]
-    for j in range(n):
-        d = ab[0, j] * scale
-        for c in range(m):
-            y[j, c] += d * x[j, c]
-        for k in range(1, min(p1, n - j)):
-            d = ab[k, j] * scale
-            for c in range(m):
-                y[j + k, c] += d * x[j, c]
-                y[j, c] += d * x[j + k, c]
-
-
-@njit(cache=True)
 def add_switchables(ab, dofs, blocks, active, scale):
     """ab += scale * Σ_active blocks (lower triangle, in place)."""
     for s in range(dofs.shape[0]):
@@ -204,24 +188,8 @@ def static_active_set(K, L, D, sw_dofs, sw_K, sw_f0, sw_g, sw_g0, active, f, u, 
 
 
 @njit(cache=True, fastmath=True)
-def _mv2_add(Mb, x, Cb, z, y):
-    """y += M x + C z for two symmetric lower band matrices of equal shape (1-D vectors)."""
-    p1, n = Mb.shape
-    for j in range(n):
-        acc = y[j] + Mb[0, j] * x[j] + Cb[0, j] * z[j]
-        xj = x[j]
-        zj = z[j]
-        for k in range(1, min(p1, n - j)):
-            mk = Mb[k, j]
-            ck = Cb[k, j]
-            y[j + k] += mk * xj + ck * zj
-            acc += mk * x[j + k] + ck * z[j + k]
-        y[j] = acc
-
-
-@njit(cache=True, fastmath=True)
 def _mv2_add_t(MC, x, z, y):
-    """:func:`_mv2_add` with the two bands interleaved row-wise: MC[j, 2k] = M[j+k, j],
+    """y += M x + C z for two symmetric lower band matrices with the bands interleaved row-wise: MC[j, 2k] = M[j+k, j],
     MC[j, 2k+1] = C[j+k, j] (contiguous per row, better locality)."""
     n = MC.shape[0]
     p1 = MC.shape[1] // 2
@@ -239,7 +207,7 @@ def _mv2_add_t(MC, x, z, y):
 
 @njit(cache=True, fastmath=True)
 def _ldl_solve1_t(LT, invD, b):
-    """:func:`_ldl_solve1` with the factor stored row-wise LT[j, k] = L[j+k, j] and 1/D."""
+    """In-place (L D Lᵀ) x = b for 1-D b, the factor stored row-wise LT[j, k] = L[j+k, j], with 1/D."""
     n, p1 = LT.shape
     for j in range(n):
         bj = b[j]
@@ -250,22 +218,6 @@ def _ldl_solve1_t(LT, invD, b):
         acc = b[j]
         for k in range(1, min(p1, n - j)):
             acc -= LT[j, k] * b[j + k]
-        b[j] = acc
-
-
-@njit(cache=True, fastmath=True)
-def _ldl_solve1(L, D, b):
-    """In-place (L D Lᵀ) x = b for a 1-D b; the division by D is folded into the forward pass."""
-    p1, n = L.shape
-    for j in range(n):
-        bj = b[j]
-        for k in range(1, min(p1, n - j)):
-            b[j + k] -= L[k, j] * bj
-        b[j] = bj / D[j]
-    for j in range(n - 1, -1, -1):
-        acc = b[j]
-        for k in range(1, min(p1, n - j)):
-            acc -= L[k, j] * b[j + k]
         b[j] = acc
 
 
@@ -334,51 +286,37 @@ def newmark_block1(nsteps, dt, beta, gamma, t0,
         _mv2_add_t(MC, tmpM, tmpC, base)
         if ns == 0:                 # linear: solve in place, no active-set iteration
             _ldl_solve1_t(LT, invD, base)
-            for i in range(n):
-                ui = base[i]
-                anew = a0 * (ui - u[i]) - a2 * v[i] - a3 * a[i]
-                vi = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * anew)
-                u[i] = ui
-                v[i] = vi
-                a[i] = anew
-                tmpM[i] = a0 * ui + a2 * vi + a3 * anew
-                tmpC[i] = a1 * ui + a4 * vi + a5 * anew
-                base[i] = 0.0
-            if rec and s % out_every == 0:
+            sol = base
+        else:
+            sol = rhs
+            for it in range(max_iter + 1):
                 for i in range(n):
-                    U_out[k_out, i] = u[i]
-                    V_out[k_out, i] = v[i]
-                    A_out[k_out, i] = a[i]
-                k_out += 1
-            continue
-        for it in range(max_iter + 1):
-            for i in range(n):
-                rhs[i] = base[i]
-            for i in range(n):
-                rhs2[i, 0] = rhs[i]
-                tmp2[i, 0] = tmpC[i]
-            switch_mv_add(sw_dofs, sw_C, active, tmp2, rhs2, 1.0)
-            switch_loads_add(sw_dofs, sw_f0, active, rhs2)
-            for i in range(n):
-                rhs[i] = rhs2[i, 0]
-            _ldl_solve1_t(LT, invD, rhs)
-            for i in range(n):
-                rhs2[i, 0] = rhs[i]
-            ch = update_active(sw_dofs, sw_g, sw_g0, rhs2, active)
-            if ch == 0:
-                break
-            changes_total += ch
-            work[:, :] = Kb
-            add_switchables(work, sw_dofs, sw_K, active, 1.0)
-            add_switchables(work, sw_dofs, sw_C, active, a1)
-            ldl_factor(work, L, D)
-            LT[:, :] = L.T
-            for i in range(n):
-                invD[i] = 1.0 / D[i]
-            if it == max_iter:
-                unsettled += 1
+                    rhs[i] = base[i]
+                for i in range(n):
+                    rhs2[i, 0] = rhs[i]
+                    tmp2[i, 0] = tmpC[i]
+                switch_mv_add(sw_dofs, sw_C, active, tmp2, rhs2, 1.0)
+                switch_loads_add(sw_dofs, sw_f0, active, rhs2)
+                for i in range(n):
+                    rhs[i] = rhs2[i, 0]
+                _ldl_solve1_t(LT, invD, rhs)
+                for i in range(n):
+                    rhs2[i, 0] = rhs[i]
+                ch = update_active(sw_dofs, sw_g, sw_g0, rhs2, active)
+                if ch == 0:
+                    break
+                changes_total += ch
+                work[:, :] = Kb
+                add_switchables(work, sw_dofs, sw_K, active, 1.0)
+                add_switchables(work, sw_dofs, sw_C, active, a1)
+                ldl_factor(work, L, D)
+                LT[:, :] = L.T
+                for i in range(n):
+                    invD[i] = 1.0 / D[i]
+                if it == max_iter:
+                    unsettled += 1
         for i in range(n):         # update, and prepare the next step's terms in the same pass
-            ui = rhs[i]
+            ui = sol[i]
             anew = a0 * (ui - u[i]) - a2 * v[i] - a3 * a[i]
             vi = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * anew)
             u[i] = ui
