@@ -12,7 +12,6 @@ import json
 import os
 import random
 import re
-import resource
 import subprocess
 import sys
 import time
@@ -25,21 +24,24 @@ from railsim_nodes.physics.batch import run_batch  # noqa: E402
 from railsim_nodes.physics.config import load_scenario  # noqa: E402
 
 
-def rss_mb(who=resource.RUSAGE_SELF):
-    return resource.getrusage(who).ru_maxrss / 1024.0
+# runs a command and prints the peak RSS (kB) of the largest process in its tree on the last line
+_RSS_WRAPPER = ("import resource, subprocess, sys; r = subprocess.run(sys.argv[1:]).returncode; "
+                "print('MAXRSS', resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss); sys.exit(r)")
 
 
 def run_cmd(args, domain):
+    """Wall time, (steps, run time from the source's log) and peak RSS (MB) of the largest process."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                PYTHONUNBUFFERED="1")
     t0 = time.perf_counter()
-    p = subprocess.run([sys.executable, "-m", "railsim_nodes.cli", *args], env=env, capture_output=True,
-                       text=True, timeout=600)
+    p = subprocess.run([sys.executable, "-c", _RSS_WRAPPER, sys.executable, "-m", "railsim_nodes.cli", *args],
+                       env=env, capture_output=True, text=True, timeout=600)
     wall = time.perf_counter() - t0
     if p.returncode != 0:
         raise SystemExit(f"{args} failed ({p.returncode}):\n{p.stdout}\n{p.stderr}")
     m = re.search(r"run complete: (\d+) steps acknowledged .* in ([0-9.]+) s", p.stdout + p.stderr)
-    return wall, (int(m.group(1)), float(m.group(2))) if m else (None, None)
+    rss = int(re.search(r"MAXRSS (\d+)", p.stdout).group(1)) / 1024.0
+    return wall, ((int(m.group(1)), float(m.group(2))) if m else (None, None)), rss
 
 
 def main():
@@ -52,17 +54,11 @@ def main():
         _, summary = run_batch(sc)
         dt = time.perf_counter() - t0
         best = dt if best is None else min(best, dt)
-    rss_batch = rss_mb()
-    t0 = time.perf_counter()
-    cold = subprocess.run([sys.executable, "-m", "railsim_nodes.cli", "batch", "default", "--out",
-                           str(HERE / "results" / "batch_default"), "--no-figures", "--quiet"], timeout=600)
-    cold_wall = time.perf_counter() - t0
-    assert cold.returncode == 0
     domain = random.randrange(60, 100)
-    inproc_wall, (n1, inproc_run) = run_cmd(["launch", "default", "--in-process"], domain)
-    rss_inproc = rss_mb(resource.RUSAGE_CHILDREN)
-    multi_wall, (n2, multi_run) = run_cmd(["launch", "default"], domain + 1)
-    rss_children = rss_mb(resource.RUSAGE_CHILDREN)
+    cold_wall, _, rss_batch = run_cmd(["batch", "default", "--out", str(HERE / "results" / "batch_default"),
+                                       "--no-figures", "--quiet"], domain)
+    inproc_wall, (n1, inproc_run), rss_inproc = run_cmd(["launch", "default", "--in-process"], domain)
+    multi_wall, (n2, multi_run), rss_children = run_cmd(["launch", "default"], domain + 1)
     rows = [
         ("batch in-process (warm, best of 3)", best, best, 1.0),
         ("batch command (cold process)", cold_wall, None, None),
@@ -82,15 +78,16 @@ def main():
     print()
     for t, ok in targets:
         print(f"{'PASS' if ok else 'MISS'}  {t}")
-    print(f"\npeak RSS: batch process {rss_batch:.0f} MB (summary says {summary['peak_rss_MiB']:.0f} MiB); "
-          f"largest child process {rss_children:.0f} MB (limit 1024)")
+    print(f"\npeak RSS per process (limit 1024 MB): batch command {rss_batch:.0f} MB, graph in one process "
+          f"{rss_inproc:.0f} MB, largest process of the multi-process graph {rss_children:.0f} MB")
     out = HERE / "results"
     out.mkdir(exist_ok=True)
     (out / "graph.json").write_text(json.dumps({
         "steps": steps, "batch_s": best, "batch_cold_command_s": cold_wall,
         "graph_in_process_wall_s": inproc_wall, "graph_in_process_run_s": inproc_run,
         "graph_processes_wall_s": multi_wall, "graph_processes_run_s": multi_run,
-        "peak_rss_batch_MB": rss_batch, "peak_rss_largest_child_MB": rss_children,
+        "peak_rss_batch_command_MB": rss_batch, "peak_rss_graph_in_process_MB": rss_inproc,
+        "peak_rss_largest_graph_process_MB": rss_children,
         "targets": {t: ok for t, ok in targets}}, indent=2))
 
 
