@@ -48,6 +48,7 @@ class FlowSource(Node):
         self.t_start = time.monotonic()
         self.t_first = None
         self.waiting_msg = ""
+        self._blocked = False
         self.timer = self.create_timer(0.02, self._tick, clock=steady_clock())
         self._status()
 
@@ -124,10 +125,12 @@ class FlowSource(Node):
             elif behind:
                 msg = f"held back by {behind}"
         if msg != self.waiting_msg:
-            if msg and (missing or self.published < self.first_step):
+            blocked = bool(missing) or self.published < self.first_step
+            if msg and blocked:
                 self.get_logger().warning(msg)
-            elif not msg and self.waiting_msg:
+            elif self._blocked and not blocked:
                 self.get_logger().info("all stages present, continuing")
+            self._blocked = blocked
             self.waiting_msg = msg
             self._status()
 
