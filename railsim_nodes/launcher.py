@@ -165,11 +165,8 @@ def run_in_process(specs, args=None):
     from rclpy.parameter import Parameter
     from rclpy.signals import SignalHandlerOptions
 
-    from .nodes.axle_load_source import AxleLoadSource
-    from .nodes.rail_beam_solver import RailBeamSolver
-    from .nodes.sleeper_solver import SleeperSolver
-    classes = {"axle_load_source": AxleLoadSource, "rail_beam_solver": RailBeamSolver,
-               "sleeper_solver": SleeperSolver}
+    import importlib
+    classes = {s.executable: importlib.import_module(f"railsim_nodes.nodes.{s.executable}").NODE for s in specs}
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = {"sig": 0}
     for s in (signal.SIGINT, signal.SIGTERM):

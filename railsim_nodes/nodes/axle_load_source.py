@@ -51,6 +51,9 @@ class AxleLoadSource(FlowSource):
         self.pub.publish(m)
 
 
+NODE = AxleLoadSource          # the node class (used by the in-process launcher)
+
+
 def main(args=None):
     return run_node(AxleLoadSource, args)
 

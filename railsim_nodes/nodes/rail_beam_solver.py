@@ -133,6 +133,9 @@ class RailBeamSolver(StageNode):
             r.deflection_at_sleepers = f64(left["rail_deflection_at_sleepers"])
             self.s_pub.publish(r)
 
+NODE = RailBeamSolver          # the node class (used by the in-process launcher)
+
+
 def main(args=None):
     return run_node(RailBeamSolver, args)
 

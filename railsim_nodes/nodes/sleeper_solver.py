@@ -122,6 +122,9 @@ class SleeperSolver(StageNode):
             self.pub.publish(r)
 
 
+NODE = SleeperSolver          # the node class (used by the in-process launcher)
+
+
 def main(args=None):
     return run_node(SleeperSolver, args)
 
