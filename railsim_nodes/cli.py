@@ -93,12 +93,8 @@ def _run(args):
     code = report_main(argparse.Namespace(recording=str(mcap), out=str(out)))
     if code == 0:
         print(f"railsim run: results in {out}: run.mcap, run.rrd, summary.json and the figures")
-        if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
-            from .viz.view import open_viewer
-            open_viewer(rrd)
-        else:
-            print(f"railsim run: no display here; look at the results with `rerun {rrd}` or "
-                  f"`railsim view {mcap} --serve`")
+        from .viz.view import open_viewer
+        open_viewer(rrd)        # opens the native viewer only where a display exists
     return code
 
 
@@ -159,6 +155,8 @@ def main(argv=None):
     vw.add_argument("--serve", action="store_true", help="serve the web viewer on 127.0.0.1")
     vw.add_argument("--web-port", type=int, default=9090)
     vw.add_argument("--grpc-port", type=int, default=9876)
+    vw.add_argument("--decoder", choices=("auto", "rosbags", "mcap_ros2"), default="auto",
+                    help="CDR decoder for the recording (auto: rosbags, the fast one)")
     rp = sub.add_parser("report", help="summary.json and figures computed from a recording")
     rp.add_argument("recording")
     rp.add_argument("--out", required=True)

@@ -15,6 +15,8 @@ from railsim_msgs.msg import RunStatus, StepAck
 from .common import (DEFAULT_WINDOW, TOPIC_ACK, TOPIC_STATUS, Param, control_qos, latched_qos,
                      set_time, stamp, steady_clock)
 
+STATUS_PERIOD_S = 0.05
+
 FLOW_PARAMS = {
     "stages": Param(["rail", "sleepers"], "stages that must acknowledge every step", ptype="str[]",
                     read_only=True),
@@ -49,6 +51,8 @@ class FlowSource(Node):
         self.t_first = None
         self.waiting_msg = ""
         self._blocked = False
+        self._status_t = 0.0
+        self._status_pending = False
         self.timer = self.create_timer(0.02, self._tick, clock=steady_clock())
         self._status()
 
@@ -70,7 +74,7 @@ class FlowSource(Node):
             self.acked[m.stage] = max(self.acked[m.stage], int(m.step))
             self.ack_node[m.stage] = m.node
             self._advance()
-            self._status()
+            self._status_soon()
 
     def _missing(self):
         now = time.monotonic()
@@ -104,6 +108,8 @@ class FlowSource(Node):
             self._status()
 
     def _tick(self):
+        if self._status_pending:
+            self._status()
         if self.finished:
             return
         now = time.monotonic()
@@ -140,7 +146,18 @@ class FlowSource(Node):
         self.exit_code = 3
         self._status(aborted=why)
 
+    def _status_soon(self):
+        """Progress status at most every STATUS_PERIOD_S (the tick sends what is pending): a
+        module joining mid-run takes far longer than that to start, so it still reads the last
+        acknowledged step of its stage, and every node is spared a status message per ack."""
+        if time.monotonic() - self._status_t >= STATUS_PERIOD_S:
+            self._status()
+        else:
+            self._status_pending = True
+
     def _status(self, aborted=None):
+        self._status_t = time.monotonic()
+        self._status_pending = False
         s = RunStatus()
         stamp(s.header, max(self.published, 0) * self.dt)
         s.published_step = self.published

@@ -1,0 +1,312 @@
+"""What a rosbag2-compatible MCAP file needs per topic, without importing rclpy:
+
+- the railsim topic registry (topic -> ROS type, and whether messages carry ``step``/``source``);
+- the full ``ros2msg`` message definition as rosbag2 writes it (root .msg text, then for every
+  dependency, depth first in sorted order, a line of 80 ``=``, ``MSG: pkg/Type`` and its text);
+- the RIHS01 type hash (from the rosidl-generated ``<Type>.json``, else computed by ``rosbags``);
+- ``offered_qos_profiles`` YAML in rosbag2's format (policy names as strings, durations as sec/nsec);
+- a cheap parser of the CDR header, ``step`` and ``source`` fields of the railsim messages.
+"""
+from __future__ import annotations
+
+import json
+import re
+import struct
+import sys
+from functools import lru_cache
+from pathlib import Path
+
+import yaml
+
+NS = "/railsim"
+TOPIC_TYPES = {
+    f"{NS}/axle_loads": "railsim_msgs/msg/AxleLoads",
+    f"{NS}/sleeper_forces": "railsim_msgs/msg/SleeperForces",
+    f"{NS}/rail_state": "railsim_msgs/msg/RailState",
+    f"{NS}/sleeper_response": "railsim_msgs/msg/SleeperResponse",
+    f"{NS}/status": "railsim_msgs/msg/RunStatus",
+    f"{NS}/ack": "railsim_msgs/msg/StepAck",
+    "/clock": "rosgraph_msgs/msg/Clock",
+}
+# topics recorded by default (every railsim topic but the flow-control acks, plus /clock)
+DEFAULT_TOPICS = [f"{NS}/axle_loads", f"{NS}/sleeper_forces", f"{NS}/rail_state",
+                  f"{NS}/sleeper_response", f"{NS}/status", "/clock"]
+# message types that start with std_msgs/Header header, uint64 step (and then string source)
+STEP_TYPES = {"railsim_msgs/msg/AxleLoads", "railsim_msgs/msg/SleeperForces",
+              "railsim_msgs/msg/RailState", "railsim_msgs/msg/SleeperResponse"}
+SOURCE_TYPES = {"railsim_msgs/msg/SleeperForces", "railsim_msgs/msg/RailState",
+                "railsim_msgs/msg/SleeperResponse"}
+# topics a player republishes (status and acks are live, /clock comes from the player itself)
+REPLAY_TOPICS = [f"{NS}/axle_loads", f"{NS}/sleeper_forces", f"{NS}/rail_state", f"{NS}/sleeper_response"]
+
+PROFILE = "ros2"
+SCHEMA_ENCODING = "ros2msg"
+MESSAGE_ENCODING = "cdr"
+METADATA_NAME = "railsim"          # metadata record written at the start (scenario, overrides, ...)
+RUN_METADATA_NAME = "railsim_run"  # metadata record written at the end (what was recorded)
+
+_PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
+               "int32", "uint32", "int64", "uint64", "string", "wstring"}
+# the field-type rule rosbag2_storage_mcap applies to .msg text (comment lines never match)
+_FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
+_TYPENAME = re.compile(r"^([a-zA-Z][a-zA-Z0-9_]*)/(?:msg/)?([a-zA-Z][a-zA-Z0-9_]*)$")
+
+
+def split_type(type_name):
+    """'pkg/msg/Type' or 'pkg/Type' -> ('pkg', 'Type')."""
+    m = _TYPENAME.match(type_name)
+    if not m:
+        raise ValueError(f"not a ROS message type name: {type_name!r}")
+    return m.group(1), m.group(2)
+
+
+def share_dirs(pkg):
+    """Candidate share directories of package ``pkg``: the ament index, then <sys.prefix>/share."""
+    out = []
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        out.append(Path(get_package_share_directory(pkg)))
+    except Exception:          # not installed or no ament index: fall back to the prefix
+        pass
+    out.append(Path(sys.prefix) / "share" / pkg)
+    return out
+
+
+def _interface_file(type_name, ext):
+    pkg, typ = split_type(type_name)
+    for d in share_dirs(pkg):
+        p = d / "msg" / f"{typ}{ext}"
+        if p.exists():
+            return p
+    raise FileNotFoundError(f"no {typ}{ext} for {type_name} in {[str(d / 'msg') for d in share_dirs(pkg)]}")
+
+
+@lru_cache(maxsize=None)
+def msg_text(type_name):
+    """The .msg text of one type, as installed."""
+    return _interface_file(type_name, ".msg").read_text()
+
+
+def dependencies(text, pkg):
+    """Sorted non-primitive field types ('pkg/Type') named in .msg ``text`` of package ``pkg``."""
+    deps = set()
+    for m in _FIELD_TYPE.finditer(text):
+        t = m.group(1)
+        if t in _PRIMITIVES:
+            continue
+        deps.add(t if "/" in t else f"{pkg}/{t}")
+    return sorted(deps)
+
+
+@lru_cache(maxsize=None)
+def message_definition(type_name):
+    """Full concatenated ros2msg definition of ``type_name``, exactly as rosbag2 writes it."""
+    seen = set()
+
+    def rec(name, depth):
+        if depth <= 0:
+            raise RuntimeError(f"definition of {type_name} nests too deeply")
+        pkg, _ = split_type(name)
+        text = msg_text(name)
+        out = text
+        for dep in dependencies(text, pkg):
+            if dep not in seen:
+                seen.add(dep)
+                out += "\n" + "=" * 80 + "\n" + f"MSG: {dep}\n" + rec(dep, depth - 1)
+        return out
+
+    return rec(type_name, 50)
+
+
+@lru_cache(maxsize=None)
+def type_hash(type_name):
+    """RIHS01 hash of ``type_name`` ('pkg/msg/Type'): from the rosidl-generated .json, else rosbags."""
+    pkg, typ = split_type(type_name)
+    full = f"{pkg}/msg/{typ}"
+    try:
+        d = json.loads(_interface_file(full, ".json").read_text())
+        for h in d.get("type_hashes", []):
+            if h.get("type_name") == full:
+                return h["hash_string"]
+    except (OSError, ValueError, KeyError):
+        pass
+    return rosbags_type_hash(full, message_definition(full))
+
+
+def rosbags_type_hash(type_name, definition):
+    """RIHS01 hash computed by rosbags from a full ros2msg definition (independent of rosidl)."""
+    from rosbags.typesys import Stores, get_typestore
+    from rosbags.typesys.msg import get_types_from_msg
+    ts = get_typestore(Stores.EMPTY)
+    ts.register(types_from_definition(type_name, definition, get_types_from_msg))
+    return ts.hash_rihs01(type_name)
+
+
+def types_from_definition(type_name, definition, get_types_from_msg=None):
+    """rosbags type dict of a concatenated definition (the root and every ``MSG:`` section)."""
+    if get_types_from_msg is None:
+        from rosbags.typesys.msg import get_types_from_msg
+    return get_types_from_msg(definition, type_name)
+
+
+# ----------------------------------------------------------------------------------- QoS
+_HISTORY = {0: "system_default", 1: "keep_last", 2: "keep_all"}
+_RELIABILITY = {0: "system_default", 1: "reliable", 2: "best_effort", 4: "best_available"}
+_DURABILITY = {0: "system_default", 1: "transient_local", 2: "volatile", 4: "best_available"}
+_LIVELINESS = {0: "system_default", 1: "automatic", 3: "manual_by_topic", 5: "best_available"}
+INFINITE_NS = 9223372036854775807
+
+
+def _duration(ns):
+    ns = int(ns)
+    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+def _ns(d):
+    """Nanoseconds of an rclpy Duration (or an int)."""
+    return int(getattr(d, "nanoseconds", d))
+
+
+def qos_dict(q):
+    """rosbag2's mapping of one QoS profile (an rclpy QoSProfile or a mapping of the same keys)."""
+    if isinstance(q, dict):
+        return q
+    return {
+        "history": _HISTORY.get(int(q.history), "unknown"),
+        "depth": int(q.depth),
+        "reliability": _RELIABILITY.get(int(q.reliability), "unknown"),
+        "durability": _DURABILITY.get(int(q.durability), "unknown"),
+        "deadline": _duration(_ns(q.deadline)),
+        "lifespan": _duration(_ns(q.lifespan)),
+        "liveliness": _LIVELINESS.get(int(q.liveliness), "unknown"),
+        "liveliness_lease_duration": _duration(_ns(q.liveliness_lease_duration)),
+        "avoid_ros_namespace_conventions": bool(q.avoid_ros_namespace_conventions),
+    }
+
+
+def qos_yaml(profiles):
+    """``offered_qos_profiles`` channel metadata: a YAML sequence of QoS mappings."""
+    return yaml.safe_dump([qos_dict(q) for q in profiles], sort_keys=False, default_flow_style=False)
+
+
+# ----------------------------------------------------------------------------------- CDR
+_HDR = struct.Struct("<iII")     # stamp.sec, stamp.nanosec, frame_id length
+_U64 = struct.Struct("<Q")
+_U32 = struct.Struct("<I")
+
+
+def parse_stamped(data, with_source=False):
+    """(stamp_ns, step, source) of a serialized railsim message (header, uint64 step[, string
+    source]) without decoding the rest; ``None`` if the encapsulation is not plain little-endian
+    CDR (XCDR1 or XCDR2). ``source`` is '' unless ``with_source``."""
+    if len(data) < 24 or data[0] != 0 or data[1] not in (1, 7):
+        return None
+    align = 8 if data[1] == 1 else 4          # XCDR2 aligns 8-byte primitives to 4
+    sec, nsec, n = _HDR.unpack_from(data, 4)
+    o = 16 + n - 4                            # offset relative to the payload start
+    o = (o + align - 1) // align * align
+    (step,) = _U64.unpack_from(data, 4 + o)
+    src = ""
+    if with_source:
+        o = 4 + o + 8
+        (n,) = _U32.unpack_from(data, o)
+        src = bytes(data[o + 4:o + 4 + max(0, n - 1)]).decode("utf-8", "replace")
+    return sec * 1_000_000_000 + nsec, step, src
+
+
+def _cdr_string(data, o):
+    """(string, next offset) of a CDR string at payload offset ``o`` (aligned to 4 first)."""
+    o = (o + 3) // 4 * 4
+    (n,) = _U32.unpack_from(data, 4 + o)
+    return bytes(data[4 + o + 4:4 + o + 3 + n]).decode("utf-8", "replace"), o + 4 + n
+
+
+def parse_step_ack(data):
+    """(stamp_ns, step, node, stage, messages_per_step, topics) of a serialized railsim_msgs/StepAck,
+    or None if the encapsulation is not plain little-endian CDR."""
+    if len(data) < 24 or data[0] != 0 or data[1] not in (1, 7):
+        return None
+    align = 8 if data[1] == 1 else 4
+    sec, nsec, n = _HDR.unpack_from(data, 4)
+    o = (12 + n + align - 1) // align * align
+    (step,) = struct.unpack_from("<q", data, 4 + o)
+    node, o = _cdr_string(data, o + 8)
+    stage, o = _cdr_string(data, o)
+    o = (o + 3) // 4 * 4
+    mps, count = struct.unpack_from("<II", data, 4 + o)
+    o += 8
+    topics = []
+    for _ in range(count):
+        t, o = _cdr_string(data, o)
+        topics.append(t)
+    return sec * 1_000_000_000 + nsec, step, node, stage, mps, topics
+
+
+class RunStatusView:
+    """The fields of a serialized railsim_msgs/RunStatus that flow control needs."""
+    __slots__ = ("stamp_ns", "published_step", "n_steps", "stages", "acked_step", "stage_nodes", "waiting",
+                 "finished", "aborted", "message")
+
+    @classmethod
+    def from_msg(cls, m):
+        """From a decoded RunStatus (any reader)."""
+        v = cls()
+        v.stamp_ns = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+        for k in cls.__slots__[1:]:
+            x = getattr(m, k)
+            setattr(v, k, x if isinstance(x, (bool, int, str)) else list(x))
+        return v
+
+
+def parse_run_status(data):
+    """RunStatusView of a serialized railsim_msgs/RunStatus, or None if not plain little-endian CDR."""
+    if len(data) < 24 or data[0] != 0 or data[1] not in (1, 7):
+        return None
+    a8 = 8 if data[1] == 1 else 4
+    v = RunStatusView()
+    sec, nsec, n = _HDR.unpack_from(data, 4)
+    v.stamp_ns = sec * 1_000_000_000 + nsec
+    o = (12 + n + a8 - 1) // a8 * a8
+    v.published_step, v.n_steps = struct.unpack_from("<qQ", data, 4 + o)
+    o += 16
+    (count,) = _U32.unpack_from(data, 4 + o)
+    o += 4
+    v.stages = []
+    for _ in range(count):
+        t, o = _cdr_string(data, o)
+        v.stages.append(t)
+    o = (o + 3) // 4 * 4
+    (count,) = _U32.unpack_from(data, 4 + o)
+    o += 4
+    if count:
+        o = (o + a8 - 1) // a8 * a8
+    v.acked_step = list(struct.unpack_from(f"<{count}q", data, 4 + o))
+    o += 8 * count
+    o = (o + 3) // 4 * 4
+    (count,) = _U32.unpack_from(data, 4 + o)
+    o += 4
+    v.stage_nodes = []
+    for _ in range(count):
+        t, o = _cdr_string(data, o)
+        v.stage_nodes.append(t)
+    v.waiting, v.finished, v.aborted = (bool(b) for b in data[4 + o:4 + o + 3])
+    v.message, _ = _cdr_string(data, o + 3)
+    return v
+
+
+def parse_clock(data):
+    """Nanoseconds of a serialized rosgraph_msgs/Clock, or None."""
+    if len(data) < 12 or data[0] != 0 or data[1] not in (1, 7):
+        return None
+    sec, nsec = struct.unpack_from("<iI", data, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+def producer(source):
+    """Node name of a message's ``source`` ('rail_beam_solver/dynamic' -> 'rail_beam_solver')."""
+    return source.split("/", 1)[0]
+
+
+def node_basename(fq_name):
+    """Last component of a fully qualified node name ('/ns/rail_beam_solver' -> 'rail_beam_solver')."""
+    return fq_name.rstrip("/").rsplit("/", 1)[-1]

@@ -1,0 +1,254 @@
+"""``railsim report RECORDING.mcap --out DIR``: the batch outputs (summary.json, results.npz, the
+PNG figures) computed from a recording — a recording is a complete result.
+
+The arrays are rebuilt from the recorded messages (t = step x dt and the wheel positions from
+AxleLoads, rail-seat forces from SleeperForces, rail deflection/moment from RailState, w, p, M, V,
+mean pressure and Δp per watched sleeper from SleeperResponse); the rail and sleeper methods and
+the sleeper types are those named in the messages' ``source``. The scenario (name, overrides) comes
+from the recording's ``railsim`` metadata record; with it the static axle-load distribution and the
+scenario settings are recomputed, and the summary is assembled by the same code as the batch
+(:func:`railsim_nodes.physics.batch._collect`), so its keys and values match a batch of the same
+scenario restricted to the recorded methods. Not in the messages, hence not in the report: the
+ballast force arrays and ``unsettled_contact_steps``. Run times are the recorded wall-clock spans.
+
+If the recording was cut short (or recovered), the report covers the steps 0..K that every
+recorded topic holds completely.
+"""
+from __future__ import annotations
+
+import resource
+import sys
+import tempfile
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from . import mcap_schema as ms
+from . import reader
+
+T_AXLE, T_FORCES, T_RAIL, T_RESP = (f"{ms.NS}/axle_loads", f"{ms.NS}/sleeper_forces", f"{ms.NS}/rail_state",
+                                    f"{ms.NS}/sleeper_response")
+FIELDS = {
+    T_AXLE: ["dt", "n_steps", "position", "wheel_load_left"],
+    T_FORCES: ["sleeper_id", "position", "force_left"],
+    T_RAIL: ["y", "deflection", "moment", "deflection_at_sleepers"],
+    T_RESP: ["sleeper_id", "sleeper_type", "y", "deflection", "pressure", "moment", "shear", "force_left",
+             "force_right", "mean_pressure", "delta_p"],
+}
+
+
+class ReportError(Exception):
+    """The recording cannot give a report (message says why)."""
+
+
+def _method(source):
+    return source.rsplit("/", 1)[-1]
+
+
+def _last_per_step(steps):
+    """Index of the last message of every step: {step: row}."""
+    out = {}
+    for i, s in enumerate(steps):
+        out[int(s)] = i
+    return out
+
+
+def _prefix(step_sets):
+    """Largest K such that every set holds 0..K (-1 if none)."""
+    k = -1
+    while all((k + 1) in s for s in step_sets):
+        k += 1
+    return k
+
+
+def load_recording(path, backend="rosbags"):
+    """Read the topics a report needs. Returns (info, data) with data = reader.read_topics(...)."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such recording")
+    info = reader.Info(path)
+    data = reader.read_topics(path, FIELDS, info=info, backend=backend)
+    return info, data
+
+
+def scenario_of(info, extra_sets=()):
+    """The recorded run's Scenario (from the ``railsim`` metadata) with ``extra_sets`` applied."""
+    from railsim_nodes.physics.config import ConfigError, load_scenario
+    md = reader.railsim_metadata(info)
+    if "scenario" not in md:
+        raise ReportError(f"{info.path}: no '{ms.METADATA_NAME}' metadata record (not written by "
+                          "mcap_recorder?): the scenario of the run is unknown")
+    sets = list(md.get("overrides", [])) + list(extra_sets)
+    # as the nodes loaded it (the scenario argument), else the resolved file, else the stored text
+    first_error = None
+    for cand in (md["scenario"], md.get("scenario_file")):
+        if not cand:
+            continue
+        try:
+            return load_scenario(cand, sets)
+        except ConfigError as e:
+            if not any(p.allowed == "file not found" for p in e.problems):
+                raise                       # the scenario is there but the overrides do not fit
+            first_error = first_error or e
+    if not md.get("scenario_yaml"):
+        raise first_error
+    with tempfile.TemporaryDirectory() as d:       # named configs (rails, sleepers, ...) are built-in
+        p = Path(d) / "scenario.yaml"
+        p.write_text(md["scenario_yaml"])
+        return load_scenario(p, sets)
+
+
+def build(info, data):
+    """(arrays, summary) like :func:`railsim_nodes.physics.batch.run_batch`, from a recording."""
+    from railsim_nodes.physics import analysis
+    from railsim_nodes.physics.batch import _collect
+    from railsim_nodes.physics.solvers import rail_model
+
+    ax, fo, rs, rp = (data.get(t, {}) for t in (T_AXLE, T_FORCES, T_RAIL, T_RESP))
+    if not len(ax.get("step", [])):
+        raise ReportError(f"{info.path}: no {T_AXLE} messages: nothing to report")
+    ax_i = _last_per_step(ax["step"])
+    fo_i = _last_per_step(fo["step"]) if len(fo.get("step", [])) else {}
+    rs_i = _last_per_step(rs["step"]) if len(rs.get("step", [])) else {}
+    # sleeper responses grouped by (type, method) -> sleeper id -> {step: row}
+    groups = defaultdict(lambda: defaultdict(dict))
+    for i in range(len(rp.get("step", []))):
+        groups[(str(rp["sleeper_type"][i]), _method(str(rp["source"][i])))][int(rp["sleeper_id"][i])][
+            int(rp["step"][i])] = i
+    sets_needed = [set(ax_i)] + ([set(fo_i)] if fo_i else []) + ([set(rs_i)] if rs_i else [])
+    sets_needed += [set(v) for g in groups.values() for v in g.values()]
+    K = _prefix(sets_needed)
+    if K < 0:
+        raise ReportError(f"{info.path}: step 0 is not complete in the recording")
+    steps = np.arange(K + 1)
+    dt = float(ax["dt"][ax_i[0]])
+    n_steps = int(ax["n_steps"][ax_i[0]])
+    t = steps * dt
+    rows = [ax_i[k] for k in steps]
+    wheel_y = ax["position"][rows]
+
+    # methods and types named by the messages
+    rail_methods = sorted({_method(str(fo["source"][fo_i[k]])) for k in steps}) if fo_i else []
+    if len(rail_methods) > 1:                # swapped mid-run: one series, named after the last method
+        rail_methods = [_method(str(fo["source"][fo_i[K]]))]
+    types_methods = sorted(groups)
+    extra = []
+    base = scenario_of(info)
+    if rail_methods and base.rail_solver["methods"] != rail_methods:
+        extra.append(f"rail.methods=[{', '.join(rail_methods)}]")
+    if rail_methods and base.rail_solver["feeds_sleepers"] != rail_methods[-1]:
+        extra.append(f"rail.feeds_sleepers={rail_methods[-1]}")
+    types = [tn for tn in base.sleeper_solver["types"] if any(g[0] == tn for g in types_methods)]
+    types += sorted({g[0] for g in types_methods} - set(types))
+    smethods = [m for m in ("static", "dynamic") if any(g[1] == m for g in types_methods)]
+    watched = sorted(groups[types_methods[0]]) if types_methods else []
+    if types and base.sleeper_solver["types"] != types:
+        extra.append(f"sleepers.types=[{', '.join(types)}]")
+    if smethods and base.sleeper_solver["methods"] != smethods:
+        extra.append(f"sleepers.methods=[{', '.join(smethods)}]")
+    if watched and list(base.sleeper_solver["watched"]) != watched:
+        extra.append(f"sleepers.watched=[{', '.join(map(str, watched))}]")
+    sc = scenario_of(info, extra) if extra else base
+
+    model = rail_model(sc)
+    wl = float(np.max(ax["wheel_load_left"][rows])) if len(ax.get("wheel_load_left", [])) else \
+        float(sc.vehicle.wheel_loads.max())
+    dist = analysis.axle_load_distribution(model, wl)
+
+    span = lambda d, idx: float((d["log_time_ns"][idx].max() - d["log_time_ns"][idx].min()) * 1e-9)  # noqa: E731
+    timings = {}
+    rail = {}
+    missing_rail_state = not rs_i
+    for m in rail_methods:
+        fr = [fo_i[k] for k in steps]
+        F = fo["force_left"][fr]
+        r = {"t": t, "wheel_y": wheel_y, "sleeper_force": F, "ballast_force": np.full_like(F, np.nan),
+             "unsettled": 0}
+        if rs_i:
+            rr = [rs_i[k] for k in steps]
+            r.update(rail_deflection=rs["deflection"][rr], rail_moment=rs["moment"][rr],
+                     rail_deflection_at_sleepers=rs["deflection_at_sleepers"][rr])
+        else:
+            nan = np.full((len(steps), len(model.node_y)), np.nan)
+            r.update(rail_deflection=nan, rail_moment=nan, rail_deflection_at_sleepers=np.full_like(F, np.nan))
+        rail[m] = r
+        timings[f"rail_{m}"] = span(fo, fr)
+    if not rail:
+        raise ReportError(f"{info.path}: no {T_FORCES} messages: the rail result is missing")
+    sleepers = {}
+    for tn in types:
+        for m in smethods:
+            g = groups.get((tn, m))
+            if not g:
+                continue
+            ids = [i for i in watched if i in g]
+            idx = np.array([[g[i][k] for i in ids] for k in steps])          # (nt+1, m)
+            res = {"w": rp["deflection"][idx], "p": rp["pressure"][idx], "M": rp["moment"][idx],
+                   "V": rp["shear"][idx], "p_mean": rp["mean_pressure"][idx], "dp": rp["delta_p"][idx],
+                   "y": rp["y"][idx[0, 0]],
+                   "forces": np.stack([rp["force_left"][idx], rp["force_right"][idx]], axis=1)}
+            sleepers.setdefault(tn, {})[m] = res
+            timings[f"sleeper_{tn}_{m}"] = span(rp, idx.ravel())
+    arrays, summary = _collect(sc, model, rail, dist, sleepers, watched)
+    # what the messages do not carry
+    for m in rail:
+        arrays.pop(f"rail_{m}_ballast_force", None)
+        summary["rail"][m].pop("unsettled_contact_steps", None)
+        if missing_rail_state:
+            for k in ("rail_deflection", "rail_moment", "rail_deflection_at_sleepers"):
+                arrays.pop(f"rail_{m}_{k}", None)
+            for k in ("max_rail_deflection_m", "max_rail_moment_Nm"):
+                summary["rail"][m].pop(k, None)
+    md = reader.railsim_metadata(info)
+    summary["timings_s"] = timings
+    summary["recording"] = {
+        "file": str(info.path), "complete_file": info.complete, "read_error": info.error,
+        "steps_reported": K + 1, "steps_in_run": n_steps + 1, "partial": K < n_steps,
+        "message_counts": dict(info.counts), "scenario": md.get("scenario"), "overrides": md.get("overrides", []),
+        "sources": {tp: sorted({str(s) for s in data[tp].get("source", [])}) for tp in (T_FORCES, T_RAIL, T_RESP)
+                    if tp in data},
+        "rail_methods": list(rail), "sleeper_types": list(sleepers), "sleeper_methods": smethods,
+        "scenario_sets_added": extra, "stop_reason": md.get("stop_reason"),
+        "note": "run times are wall-clock spans of the recorded messages; ballast forces and "
+                "unsettled_contact_steps are not in the messages"}
+    return arrays, summary
+
+
+def report(path, out, figures=True, backend="rosbags", progress=None):
+    """Write summary.json, results.npz and the figures of recording ``path`` into ``out``."""
+    from railsim_nodes.physics.batch import write_outputs
+    t0 = time.perf_counter()
+    info, data = load_recording(path, backend)
+    t1 = time.perf_counter()
+    arrays, summary = build(info, data)
+    summary["timings_s"]["report_read"] = t1 - t0
+    summary["timings_s"]["report_analysis"] = time.perf_counter() - t1
+    summary["peak_rss_MiB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    written = write_outputs(arrays, summary, Path(out), figures=figures, progress=progress)
+    return arrays, summary, written
+
+
+def report_main(args):
+    """CLI hook of ``railsim report RECORDING --out DIR``. Exit code 0, or 2 on a bad input."""
+    from railsim_nodes.physics.batch import Progress
+    from railsim_nodes.physics.config import ConfigError
+    try:
+        _, summary, written = report(args.recording, args.out, progress=Progress(sys.stderr))
+    except (FileNotFoundError, reader.RecordingError, ReportError) as e:
+        print(f"railsim report: {e}", file=sys.stderr)
+        return 2
+    except ConfigError as e:
+        print(f"railsim report: the recorded scenario does not load here ({len(e.problems)} problem(s)):",
+              file=sys.stderr)
+        for p in e.problems:
+            print(f"  {p}", file=sys.stderr)
+        return 2
+    rec = summary["recording"]
+    if rec["partial"]:
+        print(f"railsim report: the recording holds steps 0..{rec['steps_reported'] - 1} of "
+              f"0..{rec['steps_in_run'] - 1}: partial report", file=sys.stderr)
+    from railsim_nodes.cli import _print_table
+    _print_table(summary)
+    return 0

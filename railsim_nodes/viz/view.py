@@ -1,0 +1,89 @@
+"""``railsim view RECORDING.mcap [--out x.rrd] [--open] [--serve] [--web-port P] [--grpc-port P]``:
+convert a recording to a Rerun ``.rrd`` (same layout as the live ``rerun_bridge``), then optionally
+open the native viewer (only where a display exists) or serve the web viewer on 127.0.0.1 until
+Ctrl-C. Exit codes: 0 done, 2 unreadable recording or bad option, 1 viewer failure."""
+from __future__ import annotations
+
+import signal
+import sys
+import time
+from pathlib import Path
+
+
+def _say(msg):
+    print(f"[railsim view] {msg}", file=sys.stderr, flush=True)
+
+
+def view_main(args):
+    from .convert import convert_file
+    from .mcap_input import RecordingError
+    src = Path(args.recording)
+    out = Path(args.out) if getattr(args, "out", None) else src.with_suffix(".rrd")
+    if out.resolve() == src.resolve():
+        _say(f"--out {out} would overwrite the recording")
+        return 2
+    for name in ("web_port", "grpc_port"):
+        p = getattr(args, name, None)
+        if p is not None and not 1 <= int(p) <= 65535:
+            _say(f"--{name.replace('_', '-')} {p}: must be a TCP port (1-65535)")
+            return 2
+    try:
+        st = convert_file(src, out, decoder=getattr(args, "decoder", None) or "auto")
+    except RecordingError as e:
+        _say(str(e))
+        return 2
+    if st["truncated"]:
+        _say(f"warning: {st['truncated']}")
+    _say(f"wrote {out} ({st['steps']} steps, {len(st['groups'])} sleeper series, {st['bytes'] / 1e6:.1f} MB) "
+         f"in {st['total_s']:.2f} s (read {st['read_s']:.2f} s, write {st['write_s']:.2f} s)")
+    print(out)
+    code = 0
+    if getattr(args, "open", False):
+        code = open_viewer(out) or code
+    if getattr(args, "serve", False):
+        code = _serve(out, args.web_port, args.grpc_port) or code
+    return code
+
+
+def open_viewer(rrd):
+    from .viewer import display_name, start_native_viewer
+    if not display_name():
+        _say(f"--open: no display here (DISPLAY and WAYLAND_DISPLAY are unset), not opening a window; "
+             f"view {rrd} with `rerun {rrd}` on a machine with a display, or use --serve")
+        return 0
+    try:
+        start_native_viewer(rrd)
+    except (OSError, RuntimeError) as e:
+        _say(f"--open: {e}")
+        return 1
+    _say(f"opened the native viewer on display {display_name()}")
+    return 0
+
+
+def _serve(rrd, web_port, grpc_port):
+    """Serve the web viewer until SIGINT/SIGTERM (or until the viewer process ends)."""
+    from .viewer import start_web_viewer, stop, web_url
+    stop_sig = {"n": 0}
+
+    def on_signal(signum, _frame):
+        stop_sig["n"] = signum
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    proc = None
+    try:
+        proc = start_web_viewer(web_port, grpc_port, rrd)
+        _say(f"web viewer: {web_url(web_port, grpc_port)}  (Ctrl-C to stop)")
+        print(web_url(web_port, grpc_port), flush=True)
+        while not stop_sig["n"] and proc.poll() is None:
+            time.sleep(0.1)
+        if proc.poll() is not None and not stop_sig["n"]:
+            _say(f"the web viewer exited with code {proc.returncode}")
+            return 1
+        return 0
+    except (OSError, RuntimeError) as e:
+        _say(f"--serve: {e}")
+        return 1
+    finally:
+        stop(proc)
+        for s, h in old.items():
+            signal.signal(s, h)

@@ -1,0 +1,780 @@
+"""Rerun: the live ``rerun_bridge`` node (real node processes on real DDS, a private ROS_DOMAIN_ID,
+discovery on this machine), ``railsim view`` of recordings (offline, bulk), every .rrd read back
+with Rerun's own reader (rr.chunk.RrdReader) and compared with the in-process batch, and the web
+viewer served on 127.0.0.1 and rendered by headless Chromium (driven over the DevTools protocol)."""
+import base64
+import fcntl
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pytest
+import rerun as rr
+
+from railsim_nodes.physics.batch import run_batch
+from railsim_nodes.physics.config import load_scenario
+from railsim_nodes.viz import layout as L
+from railsim_nodes.viz.convert import convert_file
+from railsim_nodes.viz.viewer import free_port, rerun_exe
+
+from ros_harness import REPO, Collector, new_domain, node, railsim, ros_env
+
+ART = REPO / "tests" / "artifacts"
+# 200 output steps with the bogie passing the watched sleepers 24/25 (at 14.7 and 15.3 m)
+SHORT = ["run.duration=0.1", "vehicle.start_position=13.5"]
+SHORT_ROS = "overrides:=[" + ", ".join(f"'{s}'" for s in SHORT) + "]"
+SHORT_SETS = [x for s in SHORT for x in ("--set", s)]
+GROUPS = [("standard", 24), ("standard", 25), ("innovative", 24), ("innovative", 25)]
+
+
+# ------------------------------------------------------------------------------ reading .rrd back
+def _rows(col):
+    """A chunk column (one list per row) -> list of numpy arrays (numbers, 2D points) or objects."""
+    t = col.type
+    if pa.types.is_list(t) and (pa.types.is_floating(t.value_type) or pa.types.is_integer(t.value_type)):
+        off = col.offsets.to_numpy()
+        v = col.values.to_numpy(zero_copy_only=False)
+        return [v[off[i]:off[i + 1]] for i in range(len(col))]
+    if (pa.types.is_list(t) and pa.types.is_list(t.value_type)
+            and pa.types.is_fixed_size_list(t.value_type.value_type)):          # line strips
+        off = col.offsets.to_numpy()
+        inner = col.values
+        ioff = inner.offsets.to_numpy()
+        pts = inner.values.flatten().to_numpy(zero_copy_only=False).reshape(-1, 2)
+        return [[pts[ioff[j]:ioff[j + 1]] for j in range(off[i], off[i + 1])] for i in range(len(col))]
+    if pa.types.is_list(t) and pa.types.is_fixed_size_list(t.value_type):       # 2D points, vectors
+        off = col.offsets.to_numpy()
+        pts = col.values.flatten().to_numpy(zero_copy_only=False).reshape(-1, t.value_type.list_size)
+        return [pts[off[i]:off[i + 1]] for i in range(len(col))]
+    return col.to_pylist()
+
+
+def read_rrd(path):
+    """The recording store of ``path``: entity -> component -> (sim_time ns | None, step | None,
+    rows), rows sorted by sim_time (static components: time None)."""
+    reader = rr.chunk.RrdReader(path)
+    acc = {}
+    for c in reader.stream().to_chunks():
+        rb = c.to_record_batch()
+        names = rb.schema.names
+        tl = {k: rb.column(names.index(k)).cast(pa.int64()).to_numpy() if k in names else None
+              for k in (L.TIMELINE, L.STEP_TIMELINE)}
+        for i, f in enumerate(rb.schema):
+            if (f.metadata or {}).get(b"rerun:kind") != b"data":
+                continue
+            e = acc.setdefault(c.entity_path, {}).setdefault(f.name, ([], [], []))
+            rows = _rows(rb.column(i))
+            e[0].extend(tl[L.TIMELINE] if tl[L.TIMELINE] is not None else [None] * len(rows))
+            e[1].extend(tl[L.STEP_TIMELINE] if tl[L.STEP_TIMELINE] is not None else [None] * len(rows))
+            e[2].extend(rows)
+    out = {}
+    for ent, comps in acc.items():
+        out[ent] = {}
+        for k, (t, s, rows) in comps.items():
+            if t and t[0] is not None:
+                o = np.argsort(np.asarray(t), kind="stable")
+                t, s, rows = np.asarray(t)[o], np.asarray(s)[o], [rows[j] for j in o]
+            else:
+                t, s = None, None
+            out[ent][k] = (t, s, rows)
+    return out
+
+
+def scalars(d, path):
+    t, s, rows = d["/" + path]["Scalars:scalars"]
+    return t, s, np.array([np.asarray(r, float) for r in rows])
+
+
+def strips(d, path):
+    """(sim_time, step, points (rows, n, 2)) of an entity with one line strip per row."""
+    t, s, rows = d["/" + path]["LineStrips2D:strips"]
+    assert all(len(r) == 1 for r in rows)
+    return t, s, np.array([r[0] for r in rows])
+
+
+def texts(d, path):
+    return [x for row in d["/" + path]["TextLog:text"][2] for x in row]
+
+
+def tensor(d, path):
+    (_, _, rows) = d["/" + path]["Tensor:data"]
+    data = rows[-1][0]                     # one TensorData per row: {shape, names, buffer}
+    return np.asarray(data["buffer"], dtype=np.float64).reshape([int(x) for x in data["shape"]])
+
+
+def blueprint_view_names(path):
+    reader = rr.chunk.RrdReader(path)
+    names = []
+    for bp in reader.blueprints():
+        for c in reader.stream(store=bp).to_chunks():
+            rb = c.to_record_batch()
+            if "ViewBlueprint:display_name" in rb.schema.names:
+                names += [x for row in rb.column(rb.schema.names.index("ViewBlueprint:display_name")).to_pylist()
+                          for x in (row or [])]
+    return names
+
+
+def expected_entities(groups):
+    fixed = {L.AXLE_POSITION, L.AXLE_LOAD, L.RAIL_DEFLECTION, L.RAIL_WHEELS, L.RAIL_UNDEFORMED, L.RAIL_SLEEPERS,
+             L.FORCE_PER_SLEEPER, L.FORCE_MAX, L.SOURCES}
+    per = {L.sleeper_path(t, s, leaf) for t, s in groups
+           for leaf in ("deflection", "pressure", "envelope", "mean_pressure", "delta_p", "mean_free_map",
+                        "undeformed")}
+    return {"/" + p for p in fixed | per}
+
+
+def assert_matches_batch(d, a, n, rtol=1e-9):
+    """The .rrd ``d`` holds exactly steps 0..n of the batch arrays ``a`` (dynamic rail and sleepers)."""
+    t_ns = np.round(a["t"][:n + 1] * 1e9).astype(np.int64)
+    F = a["rail_dynamic_sleeper_force"][:n + 1]
+    t, s, fmax = scalars(d, L.FORCE_MAX)
+    np.testing.assert_array_equal(t, t_ns)                               # sim_time = header stamps
+    np.testing.assert_array_equal(s, np.arange(n + 1))
+    np.testing.assert_allclose(fmax[:, 0], F.max(axis=1), rtol=rtol, atol=1e-6)
+    _, _, per = scalars(d, L.FORCE_PER_SLEEPER)
+    np.testing.assert_allclose(per, F, rtol=rtol, atol=1e-6)
+    _, _, pos = scalars(d, L.AXLE_POSITION)
+    np.testing.assert_allclose(pos, a["wheel_y"][:n + 1], rtol=1e-12, atol=1e-12)
+    _, _, rail = strips(d, L.RAIL_DEFLECTION)                             # float32 points
+    np.testing.assert_allclose(rail[..., 0], np.broadcast_to(a["rail_node_y"], rail[..., 0].shape), rtol=1e-6)
+    W = a["rail_dynamic_rail_deflection"][:n + 1]
+    np.testing.assert_allclose(rail[..., 1], W, rtol=1e-6, atol=1e-7 * np.abs(W).max())
+    for c, (tn, sid) in enumerate(GROUPS):
+        col = c % 2
+        P = a[f"sleeper_{tn}_dynamic_p"][:n + 1, col]
+        pm = a[f"sleeper_{tn}_dynamic_p_mean"][:n + 1, col]
+        tol = 1e-7 * np.abs(P).max()
+        t, s, pts = strips(d, L.sleeper_path(tn, sid, "pressure"))
+        np.testing.assert_array_equal(s, np.arange(n + 1))
+        np.testing.assert_allclose(pts[..., 1], P, rtol=1e-6, atol=tol)
+        _, _, env = strips(d, L.sleeper_path(tn, sid, "envelope"))
+        np.testing.assert_allclose(env[-1, :, 1], P.max(axis=0), rtol=1e-6, atol=tol)   # = analysis.envelope
+        np.testing.assert_allclose(env[:, :, 1], np.maximum.accumulate(P, axis=0), rtol=1e-6, atol=tol)
+        _, _, mp = scalars(d, L.sleeper_path(tn, sid, "mean_pressure"))
+        np.testing.assert_allclose(mp[:, 0], pm, rtol=rtol, atol=1e-6)
+        _, _, dp = scalars(d, L.sleeper_path(tn, sid, "delta_p"))
+        np.testing.assert_allclose(dp[:, 0], a[f"sleeper_{tn}_dynamic_dp"][:n + 1, col], rtol=rtol, atol=1e-6)
+        m = tensor(d, L.sleeper_path(tn, sid, "mean_free_map"))
+        assert m.shape == (n + 1, P.shape[1])
+        np.testing.assert_allclose(m, P - pm[:, None], rtol=1e-6, atol=tol)
+        assert d["/" + L.sleeper_path(tn, sid, "mean_free_map")]["Tensor:data"][0] is None   # static
+
+
+# ------------------------------------------------------------------------------ MCAP from the batch
+SHARE = Path(sys.prefix) / "share"
+_PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32",
+               "uint32", "int64", "uint64", "string", "wstring"}
+
+
+def _msg_text(typ):
+    pkg, name = typ.split("/")
+    return (SHARE / pkg / "msg" / f"{name}.msg").read_text()
+
+
+def _deps(typ):
+    out = []
+    for line in _msg_text(typ).splitlines():
+        line = line.split("#", 1)[0].strip()
+        if not line or "=" in line.split()[0]:
+            continue
+        ft = re.sub(r"\[.*\]$", "", line.split()[0]).split("<=")[0]
+        if ft in _PRIMITIVES:
+            continue
+        out.append(ft.replace("/msg/", "/") if "/" in ft else f"{typ.split('/')[0]}/{ft}")
+    return out
+
+
+def ros2msg_schema(typ):
+    """The full definition of ``pkg/Type`` as rosbag2 writes it (root, then every dependency)."""
+    seen, todo = [], _deps(typ)
+    while todo:
+        d = todo.pop(0)
+        if d not in seen:
+            seen.append(d)
+            todo += _deps(d)
+    return _msg_text(typ) + "".join(f"\n{'=' * 80}\nMSG: {d}\n{_msg_text(d)}" for d in seen)
+
+
+def write_batch_recording(path, a, sc, n=None):
+    """An MCAP (ROS 2 profile, CDR from rclpy, lz4 chunks) of what the graph publishes for the
+    batch arrays ``a``: steps 0..n of every data topic."""
+    from mcap.writer import CompressionType, Writer
+    from rclpy.serialization import serialize_message
+
+    from railsim_msgs.msg import AxleLoads, RailState, SleeperForces, SleeperResponse
+    from railsim_nodes.nodes.common import f64, stamp
+    n = len(a["t"]) - 1 if n is None else n
+    types = {"/railsim/axle_loads": "railsim_msgs/AxleLoads",
+             "/railsim/sleeper_forces": "railsim_msgs/SleeperForces",
+             "/railsim/rail_state": "railsim_msgs/RailState",
+             "/railsim/sleeper_response": "railsim_msgs/SleeperResponse"}
+    with open(path, "wb") as fh:
+        w = Writer(fh, compression=CompressionType.LZ4)
+        w.start(profile="ros2", library="tests/test_rerun.py")
+        ch = {}
+        for topic, typ in types.items():
+            sid = w.register_schema(name=typ.replace("/", "/msg/"), encoding="ros2msg",
+                                    data=ros2msg_schema(typ).encode())
+            ch[topic] = w.register_channel(topic=topic, message_encoding="cdr", schema_id=sid)
+
+        def put(topic, msg, ns):
+            w.add_message(ch[topic], log_time=ns, publish_time=ns, data=serialize_message(msg))
+
+        Q = sc.vehicle.wheel_loads
+        for k in range(n + 1):
+            t = float(a["t"][k])
+            ns = int(round(t * 1e9))
+            m = AxleLoads(step=k, n_steps=n, dt=sc.output_dt, speed=sc.vehicle.speed)
+            stamp(m.header, t)
+            m.position, m.wheel_load_left, m.wheel_load_right = f64(a["wheel_y"][k]), f64(Q), f64(Q)
+            put("/railsim/axle_loads", m, ns)
+            F = a["rail_dynamic_sleeper_force"][k]
+            m = SleeperForces(step=k, source="rail_beam_solver/dynamic", sleeper_id=list(range(len(F))))
+            stamp(m.header, t)
+            m.position, m.force_left, m.force_right = f64(a["sleeper_positions"]), f64(F), f64(F)
+            put("/railsim/sleeper_forces", m, ns)
+            m = RailState(step=k, source="rail_beam_solver/dynamic")
+            stamp(m.header, t)
+            m.y, m.deflection = f64(a["rail_node_y"]), f64(a["rail_dynamic_rail_deflection"][k])
+            m.moment = f64(a["rail_dynamic_rail_moment"][k])
+            m.deflection_at_sleepers = f64(a["rail_dynamic_rail_deflection_at_sleepers"][k])
+            put("/railsim/rail_state", m, ns)
+            for c, (tn, sid) in enumerate(GROUPS):
+                col, pre = c % 2, f"sleeper_{tn}_dynamic_"
+                m = SleeperResponse(step=k, source=f"sleeper_solver_{tn}/{tn}/dynamic", sleeper_id=sid,
+                                    sleeper_type=tn, mean_pressure=float(a[pre + "p_mean"][k, col]),
+                                    delta_p=float(a[pre + "dp"][k, col]))
+                stamp(m.header, t)
+                m.y = f64(a[f"sleeper_{tn}_y"])
+                m.deflection, m.pressure = f64(a[pre + "w"][k, col]), f64(a[pre + "p"][k, col])
+                m.moment, m.shear = f64(a[pre + "M"][k, col]), f64(a[pre + "V"][k, col])
+                put("/railsim/sleeper_response", m, ns)
+        w.finish()
+    return path
+
+
+@pytest.fixture(scope="module")
+def batch_default():
+    sc = load_scenario("default")
+    return sc, run_batch(sc)[0]
+
+
+@pytest.fixture(scope="module")
+def batch_short():
+    return run_batch(load_scenario("default", SHORT))[0]
+
+
+@pytest.fixture(scope="module")
+def default_mcap(batch_default, tmp_path_factory):
+    sc, a = batch_default
+    return write_batch_recording(tmp_path_factory.mktemp("rec") / "default.mcap", a, sc)
+
+
+# ------------------------------------------------------------------------------ offline
+def test_view_default_recording_fast_and_equal_to_batch(default_mcap, batch_default, tmp_path):
+    """`railsim view` of the default recording (1801 steps) as a fresh command: within 5 s, and
+    the .rrd holds exactly the batch's arrays, the layout's entities and the blueprint."""
+    _, a = batch_default
+    out = tmp_path / "default.rrd"
+    t0 = time.perf_counter()
+    p = subprocess.run([sys.executable, "-m", "railsim_nodes.cli", "view", str(default_mcap), "--out", str(out)],
+                       env=ros_env(new_domain()), capture_output=True, text=True, timeout=60)
+    wall = time.perf_counter() - t0
+    assert p.returncode == 0, p.stderr
+    print(f"\nrailsim view of the default recording ({default_mcap.stat().st_size / 1e6:.0f} MB MCAP, 1801 steps): "
+          f"{wall:.2f} s wall as a fresh command; {p.stderr.strip().splitlines()[-1]}")
+    assert wall <= 5.0
+    assert p.stdout.strip() == str(out)
+    d = read_rrd(out)
+    assert expected_entities(GROUPS) <= set(d)
+    assert_matches_batch(d, a, 1800)
+    names = blueprint_view_names(out)
+    for must in ("Sleeper forces", "Rail deflection", "Axle loads", "standard: pressure envelopes",
+                 "innovative: pressure envelopes", "standard 24: p - p_mean", "innovative 25: deflection"):
+        assert any(must in x for x in names), (must, names)
+
+
+def test_decoders_agree(batch_default, tmp_path):
+    """The fast decoder (rosbags) and the reference decoder (mcap_ros2) give the same .rrd data."""
+    sc, a = batch_default
+    mc = write_batch_recording(tmp_path / "short.mcap", a, sc, n=60)
+    outs = {}
+    for dec in ("rosbags", "mcap_ros2"):
+        st = convert_file(mc, tmp_path / f"{dec}.rrd", decoder=dec)
+        assert st["steps"] == 61 and st["messages"] == 61 * 7
+        outs[dec] = read_rrd(tmp_path / f"{dec}.rrd")
+    x, y = outs["rosbags"], outs["mcap_ros2"]
+    assert set(x) == set(y)
+    for ent in set(x) - {"/__properties"}:              # recording start time and name differ
+        for comp, (t, s, rows) in x[ent].items():
+            t2, s2, rows2 = y[ent][comp]
+            if t is not None:
+                np.testing.assert_array_equal(t, t2)
+            for r, r2 in zip(rows, rows2):
+                if isinstance(r, np.ndarray):
+                    np.testing.assert_array_equal(r, r2)
+                else:
+                    assert str(r) == str(r2), (ent, comp)
+    assert_matches_batch(x, a, 60)
+
+
+def test_view_bad_inputs_and_no_display(default_mcap, tmp_path, capsys, monkeypatch):
+    from railsim_nodes.cli import main
+    assert main(["view", str(tmp_path / "missing.mcap")]) == 2
+    assert "no such file" in capsys.readouterr().err
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"not an mcap file at all")
+    assert main(["view", str(junk)]) == 2
+    assert "not an MCAP file" in capsys.readouterr().err
+    assert main(["view", str(default_mcap), "--out", str(default_mcap)]) == 2
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    out = tmp_path / "x.rrd"
+    assert main(["view", str(default_mcap), "--out", str(out), "--open"]) == 0
+    err = capsys.readouterr().err
+    assert "no display" in err and out.is_file()
+
+
+def test_view_truncated_recording(default_mcap, tmp_path):
+    """A recording cut short (no summary, last chunk incomplete) converts up to where it ends."""
+    cut = tmp_path / "cut.mcap"
+    data = default_mcap.read_bytes()
+    cut.write_bytes(data[:len(data) // 3])
+    st = convert_file(cut, tmp_path / "cut.rrd")
+    assert st["truncated"] and 100 < st["steps"] < 1801
+    d = read_rrd(tmp_path / "cut.rrd")
+    t, s, _ = scalars(d, L.FORCE_MAX)
+    np.testing.assert_array_equal(s, np.arange(len(s)))
+    assert any("recording incomplete" in x for x in texts(d, L.STATUS))
+
+
+def test_blueprint_comparison_only_with_two_types(tmp_path):
+    def names(groups):
+        L.blueprint(groups, (0.0, 2.6), 2e5).save(L.APP_ID, str(tmp_path / "b.rbl"))
+        return blueprint_view_names(tmp_path / "b.rbl")
+    both = names(GROUPS)
+    for t in ("standard", "innovative"):
+        assert f"{t}: pressure envelopes, ↓ 0.005 m/kPa" in both
+    assert sum("p - p_mean" in n for n in both) == 4 and sum(": deflection" in n for n in both) == 4
+    one = names(GROUPS[:2])
+    assert not any("envelopes" in n or "innovative" in n for n in one)
+    assert sum("p - p_mean" in n for n in one) == 2
+
+
+# ------------------------------------------------------------------------------ the bridge's acks
+def _msg(cls, step, **kw):
+    from railsim_nodes.nodes.common import stamp
+    m = cls(step=step, **kw)
+    stamp(m.header, step * 5e-4)
+    return m
+
+
+def test_bridge_acks_a_step_once_every_acknowledged_producer_is_logged(tmp_path):
+    """Step k is acknowledged only once its SleeperForces and, for every producer that has
+    acknowledged k, that producer's messages_per_step messages of k have been sent to Rerun; a
+    producer that has not acknowledged k is not waited for; ack_timeout ends a wait."""
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from railsim_msgs.msg import RailState, RunStatus, SleeperForces, SleeperResponse, StepAck
+    from railsim_nodes.nodes.rerun_bridge import RerunBridge
+    rclpy.init(domain_id=new_domain())
+    br = None
+    try:
+        br = RerunBridge(overrides=[Parameter("output", value=str(tmp_path / "u.rrd")),
+                                    Parameter("ack_timeout", value=0.3)])
+        br._on_status(RunStatus(n_steps=3, stages=["rail", "sleepers", "viewer"], acked_step=[-1, -1, -1]))
+
+        def ack(node, step, n, topics):
+            br._on_ack(StepAck(node=node, step=step, stage="x", messages_per_step=n, topics=topics))
+
+        def forces(k):
+            br._on_forces(_msg(SleeperForces, k, source="rail_beam_solver/dynamic", sleeper_id=[0, 1],
+                               position=[0.3, 0.9], force_left=[1.0, 2.0], force_right=[1.0, 2.0]))
+
+        def rail(k):
+            br._on_rail(_msg(RailState, k, source="rail_beam_solver/dynamic", y=[0.0, 1.0], deflection=[0.0, 1e-3]))
+
+        def resp(k, sid):
+            br._on_response(_msg(SleeperResponse, k, source="sleeper_solver/standard/dynamic", sleeper_id=sid,
+                                 sleeper_type="standard", y=[0.0, 1.3, 2.6], deflection=[1e-3] * 3,
+                                 pressure=[1e5, 2e5, 1e5], mean_pressure=1.3e5, delta_p=1e5))
+
+        ack("/rail_beam_solver", 0, 2, ["/railsim/sleeper_forces", "/railsim/rail_state"])
+        ack("/sleeper_solver", 0, 2, ["/railsim/sleeper_response"])
+        forces(0)
+        br._flush()
+        assert br.acked == -1                       # rail_state of step 0 missing
+        rail(0)
+        resp(0, 24)
+        br._flush()
+        assert br.acked == -1                       # one of the two sleeper responses missing
+        resp(0, 25)
+        br._flush()
+        assert br.acked == 0
+        forces(1)
+        rail(1)
+        br._flush()
+        assert br.acked == 1                        # the sleeper solver has not acknowledged step 1 yet
+        ack("/sleeper_solver", 2, 2, ["/railsim/sleeper_response"])
+        forces(2)
+        rail(2)
+        br._flush()
+        assert br.acked == 1                        # it has acknowledged step 2: wait for its messages
+        time.sleep(0.35)
+        br._flush()
+        assert br.acked == 2                        # ... but not longer than ack_timeout
+        assert br.acker.last == 2
+    finally:
+        if br is not None:
+            br.close()
+            br.destroy_node()
+        rclpy.shutdown()
+    d = read_rrd(tmp_path / "u.rrd")
+    _, s, _ = scalars(d, L.FORCE_MAX)
+    np.testing.assert_array_equal(s, [0, 1, 2])
+    np.testing.assert_allclose(tensor(d, L.sleeper_path("standard", 24, "mean_free_map")),
+                               [[-3e4, 7e4, -3e4]], rtol=1e-6)
+
+
+# ------------------------------------------------------------------------------ live
+def _recorder_available():
+    return (REPO / "railsim_nodes" / "nodes" / "mcap_recorder.py").is_file()
+
+
+@pytest.fixture(scope="module")
+def live_run(tmp_path_factory):
+    """A short graph run (200 steps) with the bridge and the MCAP recorder as extra stages."""
+    if not _recorder_available():
+        pytest.skip("railsim_nodes/nodes/mcap_recorder.py does not exist yet")
+    tmp = tmp_path_factory.mktemp("live")
+    d = new_domain()
+    env = ros_env(d)
+    bridge = node("rerun_bridge", env, "-p", f"output:={tmp / 'live.rrd'}", "-p", "stage:=viewer")
+    rec = node("mcap_recorder", env, "-p", f"output:={tmp / 'run.mcap'}", "-p", "stage:=recorder",
+               "-p", SHORT_ROS)
+    la = railsim(env, "launch", "default", *SHORT_SETS, "--stage", "viewer", "--stage", "recorder")
+    try:
+        assert la.wait(120) == 0, la.output
+        codes = {"bridge": bridge.wait(30), "recorder": rec.wait(30)}
+    finally:
+        for p in (la, bridge, rec):
+            p.kill()
+    return {"dir": tmp, "rrd": tmp / "live.rrd", "mcap": tmp / "run.mcap", "codes": codes,
+            "bridge_out": bridge.output, "launch_out": la.output}
+
+
+def test_live_bridge_equals_batch(live_run, batch_short):
+    """The bridge as a flow-control stage: the run waits for it, every step is logged exactly
+    once, the values equal the in-process batch, and the blueprint is in the file."""
+    assert live_run["codes"]["bridge"] == 0, live_run["bridge_out"]
+    assert "acknowledged by ['rail', 'sleepers_standard', 'sleepers_innovative', 'viewer', 'recorder']" \
+        in live_run["launch_out"]
+    assert "logged steps up to 200, acknowledged 200" in live_run["bridge_out"]
+    d = read_rrd(live_run["rrd"])
+    assert expected_entities(GROUPS) | {"/" + L.STATUS} <= set(d)
+    assert_matches_batch(d, batch_short, 200)
+    assert "sleeper_forces: from rail_beam_solver/dynamic" in texts(d, L.SOURCES)
+    assert "sleepers/innovative/25: from sleeper_solver_innovative/innovative/dynamic" in texts(d, L.SOURCES)
+    assert "finished" in texts(d, L.STATUS)
+    names = blueprint_view_names(live_run["rrd"])
+    assert any("standard: pressure envelopes" in x for x in names)
+    assert any("innovative 24: p - p_mean" in x for x in names)
+
+
+def test_offline_view_of_live_recording_equals_live(live_run, tmp_path):
+    """`railsim view` of the recording made in the same run writes what the live bridge wrote."""
+    assert live_run["codes"]["recorder"] == 0
+    out = tmp_path / "offline.rrd"
+    p = railsim(ros_env(new_domain()), "view", str(live_run["mcap"]), "--out", str(out))
+    assert p.wait(60) == 0, p.output
+    live, off = read_rrd(live_run["rrd"]), read_rrd(out)
+    skip = {"/" + L.STATUS, "/__properties"}            # status texts: whichever latched updates each saw
+    assert set(live) - skip == set(off) - skip
+    src = lambda d: sorted(zip(d["/" + L.SOURCES]["TextLog:text"][0], texts(d, L.SOURCES)))  # noqa: E731
+    assert src(live) == src(off)                        # same order within a step not required
+    for ent in set(live) - skip - {"/" + L.SOURCES}:
+        for comp, (t, s, rows) in live[ent].items():
+            t2, s2, rows2 = off[ent][comp]
+            if t is not None:
+                np.testing.assert_array_equal(t, t2, err_msg=f"{ent} {comp}")
+                np.testing.assert_array_equal(s, s2)
+            assert len(rows) == len(rows2), (ent, comp)
+            for r, r2 in zip(rows, rows2):
+                if comp == "Tensor:data":
+                    r, r2 = tensor(live, ent[1:]), tensor(off, ent[1:])
+                    np.testing.assert_allclose(r, r2, rtol=1e-6, atol=1e-6 * np.abs(r).max())
+                    break
+                if isinstance(r, np.ndarray):
+                    np.testing.assert_allclose(r, r2, rtol=1e-12, err_msg=f"{ent} {comp}")
+                elif isinstance(r, list) and r and isinstance(r[0], np.ndarray):
+                    np.testing.assert_allclose(np.array(r), np.array(r2), rtol=1e-7, err_msg=f"{ent} {comp}")
+                else:
+                    assert r == r2, (ent, comp)
+
+
+def test_bridge_sigint_sigterm_finish_the_file(tmp_path):
+    """Stopped mid-run by SIGINT (a stage) or SIGTERM (not a stage), the bridge flushes, writes the
+    maps it has and finishes a readable .rrd."""
+    d = new_domain()
+    env = ros_env(d)
+    col = Collector(d, stage=None)
+    a = node("rerun_bridge", env, "-r", "__node:=bridge_a", "-p", f"output:={tmp_path / 'a.rrd'}")
+    b = node("rerun_bridge", env, "-r", "__node:=bridge_b", "-p", f"output:={tmp_path / 'b.rrd'}", "-p", "stage:=''")
+    la = railsim(env, "launch", "default", *SHORT_SETS, "--stage", "viewer", "--source-param", "rate_factor=0.02")
+    try:
+        col.wait_for_step("sleeper_forces", 60, timeout=90)
+        a.signal(signal.SIGINT)
+        b.signal(signal.SIGTERM)
+        assert a.wait(30) == 130, a.output
+        assert b.wait(30) == 143, b.output
+        la.signal(signal.SIGTERM)
+        la.wait(60)
+    finally:
+        for p in (a, b, la):
+            p.kill()
+        col.close()
+    for f, p in (("a.rrd", a), ("b.rrd", b)):
+        assert "stopped: logged steps up to" in p.output
+        dd = read_rrd(tmp_path / f)
+        _, s, _ = scalars(dd, L.FORCE_MAX)
+        assert len(s) >= 40 and np.array_equal(s, np.arange(len(s)))
+        m = tensor(dd, L.sleeper_path("standard", 24, "mean_free_map"))
+        assert m.shape[0] >= 40 and np.isfinite(m).all()
+        assert blueprint_view_names(tmp_path / f)
+
+
+def test_bridge_bad_parameters_and_spawn_without_display(tmp_path):
+    d = new_domain()
+    env = ros_env(d)
+    bad = {"mode:=bogus": "must be one of save, spawn, serve", f"output:={tmp_path / 'x.txt'}": "must end with .rrd",
+           "output:=''": "mode save needs an output file", "web_port:=0": "web_port out of range. Min: 1, Max: 65535"}
+    procs = {k: node("rerun_bridge", env, "-p", k, name=k) for k in bad}
+    nodisp = {k: v for k, v in env.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    spawn = node("rerun_bridge", nodisp, "-p", "mode:=spawn", "-p", f"output:={tmp_path / 's.rrd'}", "-p", "stage:=''")
+    try:
+        for k, needle in bad.items():
+            assert procs[k].wait(30) == 2, procs[k].output
+            assert "invalid parameter" in procs[k].output and needle in procs[k].output, procs[k].output
+        t_end = time.monotonic() + 30
+        while "Rerun bridge (save" not in spawn.output and time.monotonic() < t_end:
+            time.sleep(0.1)
+        spawn.signal(signal.SIGTERM)
+        assert spawn.wait(30) == 143, spawn.output
+    finally:
+        for p in [spawn, *procs.values()]:
+            p.kill()
+    assert "mode spawn: no display" in spawn.output
+    assert blueprint_view_names(tmp_path / "s.rrd")
+
+
+def viewer_env(tmp_path, domain):
+    """Node/CLI environment with a private Rerun config (analytics disabled: no telemetry)."""
+    env = ros_env(domain, XDG_CONFIG_HOME=tmp_path / "xdg", XDG_DATA_HOME=tmp_path / "xdg_data",
+                  XDG_CACHE_HOME=tmp_path / "xdg_cache")
+    subprocess.run([rerun_exe(), "analytics", "disable"], env=env, capture_output=True, timeout=30)
+    return env
+
+
+def _loopback_only(pids):
+    import psutil
+    listening = [c for c in psutil.net_connections("tcp") if c.status == "LISTEN" and c.pid in pids]
+    assert listening and all(c.laddr.ip == "127.0.0.1" for c in listening), listening
+    return {c.laddr.port for c in listening}
+
+
+def test_bridge_serve_mode_keeps_serving_after_the_run(tmp_path):
+    """mode serve: the web viewer on 127.0.0.1 (given ports), data streamed to it and to the .rrd;
+    after the run it keeps serving until SIGTERM, which also stops the viewer process."""
+    import psutil
+    from urllib.request import urlopen
+    d = new_domain()
+    env = viewer_env(tmp_path, d)
+    web, grpc = free_port(), free_port()
+    br = node("rerun_bridge", env, "-p", "mode:=serve", "-p", f"web_port:={web}", "-p", f"grpc_port:={grpc}",
+              "-p", f"output:={tmp_path / 'serve.rrd'}")
+    la = railsim(env, "launch", "default", "--set", "run.duration=0.02", "--stage", "viewer")
+    try:
+        assert la.wait(120) == 0, la.output
+        t_end = time.monotonic() + 30
+        while "web viewer still at" not in br.output:
+            assert br.p.poll() is None and time.monotonic() < t_end, br.output
+            time.sleep(0.1)
+        assert f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy" in br.output
+        kids = psutil.Process(br.p.pid).children(recursive=True)
+        assert {web, grpc} <= _loopback_only({k.pid for k in kids})
+        with urlopen(f"http://127.0.0.1:{web}/", timeout=10) as r:
+            assert b"<html" in r.read().lower()
+        assert br.p.poll() is None                    # still serving after the run
+        br.signal(signal.SIGTERM)
+        assert br.wait(30) == 143, br.output
+    finally:
+        for p in (br, la):
+            p.kill()
+    time.sleep(0.5)
+    assert not any(k.is_running() and k.status() != psutil.STATUS_ZOMBIE for k in kids), "viewer left running"
+    dd = read_rrd(tmp_path / "serve.rrd")
+    _, s, _ = scalars(dd, L.FORCE_MAX)
+    np.testing.assert_array_equal(s, np.arange(41))
+
+
+# ------------------------------------------------------------------------------ the web viewer
+class Chromium:
+    """Headless Chromium driven over the DevTools protocol (--remote-debugging-pipe: JSON
+    messages on fds 3/4, no listening port). Non-loopback traffic is sent to a dead proxy and
+    every host name but localhost resolves to nothing, so nothing leaves 127.0.0.1."""
+
+    FLAGS = ["--headless", "--no-sandbox", "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+             "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run",
+             "--no-default-browser-check", "--disable-default-apps", "--disable-extensions", "--mute-audio",
+             "--proxy-server=127.0.0.1:9", "--proxy-bypass-list=<-loopback>;127.0.0.1;localhost",
+             "--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE localhost, EXCLUDE 127.0.0.1"]
+
+    def __init__(self, exe, profile, size=(1600, 1000)):
+        self.size = size
+        r_in, w_in = os.pipe()
+        r_out, w_out = os.pipe()
+        hi_in, hi_out = fcntl.fcntl(r_in, fcntl.F_DUPFD, 10), fcntl.fcntl(w_out, fcntl.F_DUPFD, 10)
+
+        def fds():
+            os.dup2(hi_in, 3)
+            os.dup2(hi_out, 4)
+
+        self.log = open(Path(profile) / "chromium.log", "wb")
+        self.p = subprocess.Popen([exe, *self.FLAGS, f"--user-data-dir={profile}", "--remote-debugging-pipe",
+                                   f"--window-size={size[0]},{size[1]}", "about:blank"],
+                                  preexec_fn=fds, pass_fds=(3, 4), stdin=subprocess.DEVNULL,
+                                  stdout=self.log, stderr=subprocess.STDOUT)
+        for fd in (r_in, w_out, hi_in, hi_out):
+            os.close(fd)
+        self.w, self.r = os.fdopen(w_in, "wb", buffering=0), os.fdopen(r_out, "rb", buffering=0)
+        self.n, self.buf = 0, b""
+
+    def call(self, method, session=None, **params):
+        self.n += 1
+        msg = {"id": self.n, "method": method, "params": params, **({"sessionId": session} if session else {})}
+        self.w.write(json.dumps(msg).encode() + b"\0")
+        while True:
+            while b"\0" not in self.buf:
+                chunk = self.r.read(1 << 16)
+                if not chunk:
+                    raise RuntimeError(f"chromium closed the DevTools pipe (exit {self.p.poll()})")
+                self.buf += chunk
+            raw, self.buf = self.buf.split(b"\0", 1)
+            reply = json.loads(raw)
+            if reply.get("id") == self.n:
+                if "error" in reply:
+                    raise RuntimeError(f"{method}: {reply['error']}")
+                return reply.get("result", {})
+
+    def open(self, url):
+        target = self.call("Target.createTarget", url="about:blank")["targetId"]
+        self.s = self.call("Target.attachToTarget", targetId=target, flatten=True)["sessionId"]
+        self.call("Page.enable", session=self.s)
+        self.call("Emulation.setDeviceMetricsOverride", session=self.s, width=self.size[0], height=self.size[1],
+                  deviceScaleFactor=1, mobile=False)
+        self.call("Page.navigate", session=self.s, url=url)
+
+    def screenshot(self):
+        return base64.b64decode(self.call("Page.captureScreenshot", session=self.s, format="png")["data"])
+
+    def close(self):
+        try:
+            self.call("Browser.close")
+            self.p.wait(10)
+        except Exception:
+            self.p.kill()
+            self.p.wait()
+        self.log.close()
+
+
+def plot_statistics(png):
+    """Pixel statistics of the screenshot (RGB) and of the plot areas of the layout's top row."""
+    import io
+
+    from PIL import Image
+    im = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
+    h, w, _ = im.shape
+
+    def region(x0, x1, y0, y1):
+        return im[int(y0 * h):int(y1 * h), int(x0 * w):int(x1 * w)].reshape(-1, 3)
+
+    def near(px, rgb, tol=40):
+        return int((np.abs(px - np.asarray(rgb)).sum(axis=1) < tol).sum())
+
+    rail, forces = region(0.0, 0.42, 0.05, 0.44), region(0.43, 0.80, 0.05, 0.44)
+    sat = lambda px: (px.max(axis=1) - px.min(axis=1)) / np.maximum(px.max(axis=1), 1)   # noqa: E731
+    return {"colours": int(len(np.unique(im.reshape(-1, 3), axis=0))),
+            "dominant_fraction": float(np.unique(im.reshape(-1, 3), axis=0, return_counts=True)[1].max() / (h * w)),
+            "rail_blue_px": near(rail, (31, 119, 180)), "rail_red_px": near(rail, L.RED),
+            "forces_coloured_fraction": float(((sat(forces) > 0.4) & (forces.max(axis=1) > 80)).mean())}
+
+
+def loaded(st):
+    return (st["colours"] > 1000 and st["rail_blue_px"] > 150 and st["rail_red_px"] > 30
+            and st["forces_coloured_fraction"] > 0.02)
+
+
+def test_web_viewer_in_headless_chromium(default_mcap, tmp_path):
+    """`railsim view --serve` serves the web viewer on 127.0.0.1; headless Chromium renders the
+    layout (not the loading screen) — checked by pixel statistics of the plot areas; the
+    screenshot is kept in tests/artifacts/; SIGTERM stops the server and its viewer process."""
+    exe = shutil.which("chromium") or shutil.which("chromium-browser")
+    if exe is None:
+        if os.environ.get("CI") == "true":
+            pytest.fail("chromium is not installed: CI needs the Debian package `chromium` "
+                        "(apt-get install -y chromium)")
+        pytest.skip("chromium is not installed (apt-get install -y chromium)")
+    import psutil
+    env = viewer_env(tmp_path, new_domain())
+    web, grpc = free_port(), free_port()
+    srv = railsim(env, "view", str(default_mcap), "--out", str(tmp_path / "web.rrd"), "--serve",
+                  "--web-port", str(web), "--grpc-port", str(grpc))
+    browser = None
+    try:
+        t_end = time.monotonic() + 60
+        while "web viewer: http://127.0.0.1" not in srv.output:
+            assert srv.p.poll() is None and time.monotonic() < t_end, srv.output
+            time.sleep(0.1)
+        url = next(line.strip() for line in srv.lines if line.startswith("http://127.0.0.1:"))
+        assert url.startswith(f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy")
+        children = psutil.Process(srv.p.pid).children(recursive=True)
+        assert any(c.name() == "rerun" for c in children)
+        assert {web, grpc} <= _loopback_only({c.pid for c in children})
+        profile = Path(tempfile.mkdtemp(prefix="chromium-", dir=tmp_path))
+        browser = Chromium(exe, profile)
+        browser.open(url)
+        t0 = time.monotonic()
+        png, st = None, None
+        while time.monotonic() - t0 < 120:
+            time.sleep(3)
+            png = browser.screenshot()
+            st = plot_statistics(png)
+            if loaded(st) and time.monotonic() - t0 > 8:
+                time.sleep(2)                                       # let the last frames settle
+                png = browser.screenshot()
+                st = plot_statistics(png)
+                break
+        ART.mkdir(parents=True, exist_ok=True)
+        shot = ART / "rerun_web_viewer.png"
+        shot.write_bytes(png)
+        print(f"\nweb viewer screenshot: {shot} after {time.monotonic() - t0:.0f} s; {st}")
+        assert loaded(st), f"the web viewer did not render the plots (loading screen?): {st}; see {shot}"
+    finally:
+        if browser is not None:
+            browser.close()
+        srv.signal(signal.SIGTERM)
+        rc = srv.wait(30)
+        srv.kill()
+    assert rc == 0, srv.output
+    time.sleep(0.5)
+    assert not any(c.is_running() and c.status() != psutil.STATUS_ZOMBIE for c in children), "viewer left running"
