@@ -1,0 +1,28 @@
+"""The README's main command: `railsim run` through the multi-process graph with the recorder and
+the Rerun bridge leaves run.mcap, run.rrd, summary.json and the figures in the output folder, and
+the summary computed from the recording matches the batch of the same (shortened) scenario."""
+import json
+
+import numpy as np
+
+from railsim_nodes.physics.batch import run_batch
+from railsim_nodes.physics.config import load_scenario
+
+from ros_harness import new_domain, railsim, ros_env
+
+
+def test_railsim_run_leaves_every_result(tmp_path):
+    out = tmp_path / "run"
+    p = railsim(ros_env(new_domain()), "run", "default", "--out", str(out), "--set", "run.duration=0.1")
+    assert p.wait(240) == 0, p.output
+    for f in ("run.mcap", "run.rrd", "summary.json", "axle_load_distribution.png", "sleeper_force_time.png",
+              "sleeper_snapshots.png", "mean_free_pressure_map.png", "sleeper_type_comparison.png"):
+        assert (out / f).stat().st_size > 1000, f
+    assert "no display here" in p.output          # no window opened on a machine without a display
+    s = json.loads((out / "summary.json").read_text())
+    _, ref = run_batch(load_scenario("default", ["run.duration=0.1"]))
+    np.testing.assert_allclose(s["rail"]["dynamic"]["peak_sleeper_force_N"],
+                               ref["rail"]["dynamic"]["peak_sleeper_force_N"], rtol=1e-9)
+    for t in ("standard", "innovative"):
+        np.testing.assert_allclose(s["sleepers"][t]["dynamic"]["peak_pressure_Pa"],
+                                   ref["sleepers"][t]["dynamic"]["peak_pressure_Pa"], rtol=1e-9)
