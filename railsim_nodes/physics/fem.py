@@ -174,7 +174,7 @@ def nodal_internal_forces(dofs, Ke, fe, u, v=None, Ce=None, a=None, Me=None):
 
 def point_load_matrix(node_y, node_w, n, wheel_y, wheel_Q):
     """Consistent nodal loads (n, T) of point loads ``wheel_Q`` (N) at positions ``wheel_y`` (T, nw)
-    (m); loads off the mesh are ignored. Vectorised counterpart of ``kernels.moving_loads_add``."""
+    (m); loads off the mesh are ignored. Vectorised counterpart of ``kernels.moving_loads_add1``."""
     wy = np.atleast_2d(np.asarray(wheel_y, float))
     T, nw = wy.shape
     Q = np.broadcast_to(np.asarray(wheel_Q, float), wy.shape)

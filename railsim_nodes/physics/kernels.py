@@ -125,31 +125,9 @@ def update_active(dofs, gvec, g0, u, active):
 
 
 @njit(cache=True)
-def moving_loads_add(node_y, node_w, y, Q, f):
-    """Consistent nodal loads of point loads Q (N, downward) at positions y (m) into f[:, 0].
-    Loads outside the mesh are ignored."""
-    n = node_y.shape[0]
-    for i in range(y.shape[0]):
-        yi = y[i]
-        if yi < node_y[0] or yi > node_y[n - 1]:
-            continue
-        e = np.searchsorted(node_y, yi, side="right") - 1
-        if e >= n - 1:
-            e = n - 2
-        h = node_y[e + 1] - node_y[e]
-        xi = (yi - node_y[e]) / h
-        x2 = xi * xi
-        x3 = x2 * xi
-        q = Q[i]
-        f[node_w[e], 0] += q * (1 - 3 * x2 + 2 * x3)
-        f[node_w[e] + 1, 0] += q * h * (xi - 2 * x2 + x3)
-        f[node_w[e + 1], 0] += q * (3 * x2 - 2 * x3)
-        f[node_w[e + 1] + 1, 0] += q * h * (x3 - x2)
-
-
-@njit(cache=True)
 def moving_loads_add1(node_y, node_w, y, Q, f):
-    """:func:`moving_loads_add` into a 1-D vector."""
+    """Consistent nodal loads of point loads Q (N, downward) at positions y (m) added into the
+    1-D load vector f; loads outside the mesh are ignored."""
     n = node_y.shape[0]
     for i in range(y.shape[0]):
         yi = y[i]

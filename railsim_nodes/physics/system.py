@@ -75,8 +75,8 @@ class BeamSystem:
         if h is not None and self.P.shape[1]:
             f += self.P @ np.asarray(h, float).reshape(self.P.shape[1], ncols)
         if wheel_y is not None and len(wheel_y):
-            kernels.moving_loads_add(self.node_y, self.node_w, np.asarray(wheel_y, float),
-                                     np.asarray(wheel_Q, float), f)
+            kernels.moving_loads_add1(self.node_y, self.node_w, np.asarray(wheel_y, float),
+                                      np.asarray(wheel_Q, float), f[:, 0])
         return f
 
 
