@@ -97,8 +97,8 @@ def launch(domain, out=None, noop=False):
     t0 = time.perf_counter()
     if out:
         rec = subprocess.Popen([PY, "-m", "railsim_nodes.nodes.mcap_recorder", "--ros-args", "-p", f"output:={out}",
-                                "-p", "overwrite:=true"], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                               text=True)
+                                "-p", "overwrite:=true", "-p", f"compression:={COMPRESSION[0]}"], env=env,
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     elif noop:
         rec = subprocess.Popen([PY, __file__, "--noop-subscriber"], env=env, stdout=subprocess.PIPE,
                                stderr=subprocess.STDOUT, text=True)
@@ -115,6 +115,9 @@ def launch(domain, out=None, noop=False):
         raise SystemExit(f"launch failed ({la.returncode}):\n{la.stdout}\n{la.stderr}")
     m = re.search(r"run complete: \d+ steps acknowledged .* in ([0-9.]+) s", la.stdout + la.stderr)
     return wall, float(m.group(1)) if m else float("nan"), rss
+
+
+COMPRESSION = ["lz4"]
 
 
 def writer_path(recording, n, compression, tmp):
@@ -213,9 +216,12 @@ def dds_path(n, domain, tmp):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--compression", default="none", choices=("lz4", "none", "zstd"),
+                    help="recorder chunk compression in the overhead runs")
     ap.add_argument("--messages", type=int, default=100_000)
     ap.add_argument("--noop-subscriber", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    COMPRESSION[0] = args.compression
     if args.noop_subscriber:
         return noop_subscriber()
     domain = random.randrange(60, 90)
@@ -248,7 +254,7 @@ def main():
         res["dds_path"]["all_MB_per_s"] = [r["MB_per_s"] for r in tries]
     ov = res["overhead"]
     print(f"default scenario as processes, median of {args.runs} (recording: {ov['recording_messages']} messages, "
-          f"{ov['recording_MB']:.1f} MB lz4, complete: {ov['recording_complete']})\n")
+          f"{ov['recording_MB']:.1f} MB {COMPRESSION[0]}, complete: {ov['recording_complete']})\n")
     print(f"{'graph':<34} {'wall s':>8} {'run s':>8}")
     print(f"{'without recorder':<34} {ov['wall_s_without']:8.2f} {ov['run_s_without']:8.2f}")
     print(f"{'with a no-op subscriber (floor)':<34} {ov['wall_s_noop_subscriber']:8.2f} "

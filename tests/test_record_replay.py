@@ -114,7 +114,7 @@ def recorded(tmp_path_factory):
     d = new_domain()
     env = ros_env(d)
     col = Collector(d, stage="collector", n_responses=4)
-    rec = recorder(env, out)
+    rec = recorder(env, out, "-p", "compression:=lz4")      # the default is none; read lz4 chunks back here
     try:
         la = railsim(env, "launch", "default", *LAUNCH_SETS, "--stage", "recorder", "--stage", "collector")
         assert la.wait(120) == 0, la.output
