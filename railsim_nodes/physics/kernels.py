@@ -200,6 +200,22 @@ def _ldl_solve1_t(LT, invD, b):
 
 
 @njit(cache=True, fastmath=True)
+def _newmark_update1(sol, u, v, a, tmpM, tmpC, dt, gamma, a0, a1, a2, a3, a4, a5):
+    """Newmark update to the new displacement ``sol`` (1-D), and in the same pass the next step's
+    inertia/damping terms tmpM, tmpC; ``sol`` is zeroed for the next load assembly."""
+    for i in range(u.shape[0]):
+        ui = sol[i]
+        anew = a0 * (ui - u[i]) - a2 * v[i] - a3 * a[i]
+        vi = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * anew)
+        u[i] = ui
+        v[i] = vi
+        a[i] = anew
+        tmpM[i] = a0 * ui + a2 * vi + a3 * anew
+        tmpC[i] = a1 * ui + a4 * vi + a5 * anew
+        sol[i] = 0.0
+
+
+@njit(cache=True, fastmath=True)
 def newmark_block1(nsteps, dt, beta, gamma, t0,
                    K, C, M, Kb, L, D,
                    sw_dofs, sw_K, sw_C, sw_f0, sw_g, sw_g0, active,
@@ -293,16 +309,10 @@ def newmark_block1(nsteps, dt, beta, gamma, t0,
                     invD[i] = 1.0 / D[i]
                 if it == max_iter:
                     unsettled += 1
-        for i in range(n):         # update, and prepare the next step's terms in the same pass
-            ui = sol[i]
-            anew = a0 * (ui - u[i]) - a2 * v[i] - a3 * a[i]
-            vi = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * anew)
-            u[i] = ui
-            v[i] = vi
-            a[i] = anew
-            tmpM[i] = a0 * ui + a2 * vi + a3 * anew
-            tmpC[i] = a1 * ui + a4 * vi + a5 * anew
-            base[i] = 0.0
+        _newmark_update1(sol, u, v, a, tmpM, tmpC, dt, gamma, a0, a1, a2, a3, a4, a5)
+        if ns > 0:
+            for i in range(n):
+                base[i] = 0.0
         if rec and s % out_every == 0:
             for i in range(n):
                 U_out[k_out, i] = u[i]
@@ -449,16 +459,7 @@ def newmark_hist1(every, nout, dt, beta, gamma, C, M, L, D, u, v, a, Prow, Pval,
                 rhs[Prow[t]] += acc
             _mv2_add_t(MC, tmpM, tmpC, rhs)
             _ldl_solve1_t(LT, invD, rhs)
-            for i in range(n):
-                ui = rhs[i]
-                anew = a0 * (ui - u[i]) - a2 * v[i] - a3 * a[i]
-                vi = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * anew)
-                u[i] = ui
-                v[i] = vi
-                a[i] = anew
-                tmpM[i] = a0 * ui + a2 * vi + a3 * anew
-                tmpC[i] = a1 * ui + a4 * vi + a5 * anew
-                rhs[i] = 0.0
+            _newmark_update1(rhs, u, v, a, tmpM, tmpC, dt, gamma, a0, a1, a2, a3, a4, a5)
         if U_out.shape[0] > 0:
             U_out[k] = u
         if V_out.shape[0] > 0:

@@ -221,6 +221,17 @@ def _cdr_string(data, o):
     return bytes(data[4 + o + 4:4 + o + 3 + n]).decode("utf-8", "replace"), o + 4 + n
 
 
+def _cdr_string_list(data, o):
+    """A CDR sequence<string> at body offset o (4-aligned): (list of str, offset after it)."""
+    (count,) = _U32.unpack_from(data, 4 + o)
+    o += 4
+    out = []
+    for _ in range(count):
+        t, o = _cdr_string(data, o)
+        out.append(t)
+    return out, o
+
+
 def parse_step_ack(data):
     """(stamp_ns, step, node, stage, messages_per_step, topics) of a serialized railsim_msgs/StepAck,
     or None if the encapsulation is not plain little-endian CDR."""
@@ -269,12 +280,7 @@ def parse_run_status(data):
     o = (12 + n + a8 - 1) // a8 * a8
     v.published_step, v.n_steps = struct.unpack_from("<qQ", data, 4 + o)
     o += 16
-    (count,) = _U32.unpack_from(data, 4 + o)
-    o += 4
-    v.stages = []
-    for _ in range(count):
-        t, o = _cdr_string(data, o)
-        v.stages.append(t)
+    v.stages, o = _cdr_string_list(data, o)
     o = (o + 3) // 4 * 4
     (count,) = _U32.unpack_from(data, 4 + o)
     o += 4
@@ -283,12 +289,7 @@ def parse_run_status(data):
     v.acked_step = list(struct.unpack_from(f"<{count}q", data, 4 + o))
     o += 8 * count
     o = (o + 3) // 4 * 4
-    (count,) = _U32.unpack_from(data, 4 + o)
-    o += 4
-    v.stage_nodes = []
-    for _ in range(count):
-        t, o = _cdr_string(data, o)
-        v.stage_nodes.append(t)
+    v.stage_nodes, o = _cdr_string_list(data, o)
     v.waiting, v.finished, v.aborted = (bool(b) for b in data[4 + o:4 + o + 3])
     v.message, _ = _cdr_string(data, o + 3)
     return v
