@@ -273,7 +273,8 @@ def test_loss_of_contact_over_a_large_dip():
     ((d/2)(2π/l)² v² = 305 m/s² > F0/M_u = 158 m/s²), so both wheels separate. While separated
     the contact force is exactly 0 (never negative), the deflection ≤ 0 and the wheel flies under
     gravity and its suspension (the vehicle's equation of motion M q̈ + C q̇ + K q = f_g − E F
-    holds to 1e-9 of the suspension forces: round-off); the counters match the recorded steps."""
+    holds to 1e-9 of the sum of its terms' magnitudes: round-off, the stiff primary springs' forces
+    cancel to ~1e-2 of themselves); the counters match the recorded steps."""
     rail = winkler_rail()
     veh = assemble(y25_half_bogie())
     y1, d, l = 10.0, 5e-3, 0.5
@@ -297,7 +298,9 @@ def test_loss_of_contact_over_a_large_dip():
     E = np.zeros((veh.n, 2))
     E[veh.wheel_dofs, [0, 1]] = 1.0
     res = rec["qdd"] @ veh.M.T + rec["qd"] @ veh.C.T + rec["q"] @ veh.K.T - veh.f_gravity + F @ E.T
-    assert np.abs(res).max() < 1e-9 * np.abs(rec["q"] @ veh.K.T).max()
+    scale = (np.abs(rec["qdd"]) @ np.abs(veh.M).T + np.abs(rec["qd"]) @ np.abs(veh.C).T
+             + np.abs(rec["q"]) @ np.abs(veh.K).T + np.abs(veh.f_gravity) + np.abs(F @ E.T))
+    assert np.abs(res).max() < 1e-9 * scale.max()
     assert F.max() > 1.5 * veh.static_wheel_loads.max()          # the impact when the wheel lands
     print(f"\nseparations {count}, time off {duration * 1e3} ms, peak force {F.max() / 1e3:.1f} kN")
 

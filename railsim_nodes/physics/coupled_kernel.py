@@ -12,7 +12,7 @@ and δ − d₀ + G φ(δ) = 0 is solved by Newton's method (Jacobian I + G diag
 monotone, so the root is unique). g_j = Σ_a N_ja K_eff⁻¹ e_a needs the inverse's columns at the 4
 DOFs of the element under the wheel: computed by one banded solve each when a wheel enters an
 element and cached (a wheel crosses an element every h / (v dt) steps). A step costs one banded
-solve of the rail plus 4 nw vector updates.
+solve of the rail plus 4 nw vector operations (the fused step: see :func:`coupled_block`).
 """
 from __future__ import annotations
 
@@ -20,7 +20,12 @@ import numpy as np
 from numba import njit
 
 from .kernels import (
+    FUSED_P,
     _factor_rows,
+    _fused_load,
+    _fused_rows,
+    _fused_solve_update,
+    _fused_start,
     _history_terms,
     _ldl_solve1_t,
     _mv2_add_t,
@@ -150,6 +155,71 @@ def _refresh_columns(LT, invD, dofs, cols, tags, j, tmp):
 
 
 @njit(cache=True, fastmath=True)
+def _wheel_dots(cols, onmesh, N, b, w):
+    """w[j] ← N_j · (K_eff⁻¹ b)[dofs_j] = Σ_a N_ja (cols[j, a] · b) (K_eff⁻¹ is symmetric: its
+    cached columns are its rows), the rail deflection under wheel j (m) of the load b (n,)."""
+    n = b.shape[0]
+    for j in range(cols.shape[0]):
+        if not onmesh[j]:
+            w[j] = 0.0
+            continue
+        c0, c1, c2, c3 = cols[j, 0], cols[j, 1], cols[j, 2], cols[j, 3]
+        s0 = s1 = s2 = s3 = 0.0
+        for i in range(n):
+            bi = b[i]
+            s0 += c0[i] * bi
+            s1 += c1[i] * bi
+            s2 += c2[i] * bi
+            s3 += c3[i] * bi
+        w[j] = N[j, 0] * s0 + N[j, 1] * s1 + N[j, 2] * s2 + N[j, 3] * s3
+
+
+@njit(cache=True, fastmath=True)
+def _vehicle_and_contact(w0, bv, Kvinv, stop_b, stop_onset, stop_k, stop_on, wheel_dofs, N, dofs, onmesh,
+                         cols, prof_s, lin, C_H, k_H, F0, d0, F, delta, tol, q0, bvs, G, dfree):
+    """The vehicle and contact part of a step, given the free rail deflections under the wheels w0
+    (nw,) m (the rail's solution without contact forces) and the vehicle's effective load bv (nv,):
+    the vehicle's free displacement q0 (with the bump stops ``stop_on``), the compliance G, the
+    contact forces F and deflections δ (Newton, warm start), then q0 with the contact forces.
+    Returns (bump-stop switches, 1 if the contact Newton did not converge else 0)."""
+    nv = q0.shape[0]
+    nw = w0.shape[0]
+    for i in range(nv):
+        bvs[i] = bv[i]
+    for k in range(stop_b.shape[0]):
+        if stop_on[k]:
+            for i in range(nv):
+                bvs[i] += stop_k[k] * stop_onset[k] * stop_b[k, i]
+    for i in range(nv):
+        acc = 0.0
+        for k in range(nv):
+            acc += Kvinv[i, k] * bvs[k]
+        q0[i] = acc
+    for i in range(nw):
+        dfree[i] = q0[wheel_dofs[i]] - w0[i] - prof_s[i]
+        for j in range(nw):
+            g = Kvinv[wheel_dofs[i], wheel_dofs[j]]
+            if onmesh[i] and onmesh[j]:
+                for c in range(4):
+                    for b in range(4):
+                        g += N[i, c] * cols[j, b, dofs[i, c]] * N[j, b]
+            G[i, j] = g
+    bad = 1 if contact_newton(G, dfree, lin, C_H, k_H, F0, d0, delta, F, tol, 60) > 60 else 0
+    for j in range(nw):
+        for i in range(nv):
+            q0[i] -= F[j] * Kvinv[i, wheel_dofs[j]]
+    ch = 0
+    for k in range(stop_b.shape[0]):
+        dl = 0.0
+        for i in range(nv):
+            dl += stop_b[k, i] * q0[i]
+        if (dl > stop_onset[k]) != stop_on[k]:
+            stop_on[k] = not stop_on[k]
+            ch += 1
+    return ch, bad
+
+
+@njit(cache=True, fastmath=True)
 def coupled_block(nsteps, nc, t0,
                   C, M, Kb, L, D, f_const,
                   sw_dofs, sw_K, sw_C, sw_f0, sw_g, sw_g0, sw_r, active,
@@ -171,22 +241,35 @@ def coupled_block(nsteps, nc, t0,
     ``cols`` (nw, 4, n) / ``tags`` (nw, 4) cache K_eff⁻¹ columns (tags −1: empty). Every
     ``out_every`` steps the states go to the next row of the outputs (0 rows: none). Returns
     (active-set changes, unsettled steps, contact steps not converged). ``phi``: the rail's shear
-    parameters per element (None or empty: Euler–Bernoulli; :func:`kernels.point_load_weights`)."""
+    parameters per element (None or empty: Euler–Bernoulli; :func:`kernels.point_load_weights`).
+
+    A rail without unilateral supports (and a band ≤ FUSED_P) takes the fused linear step of the
+    dynamic rail (:func:`kernels._fused_step`): the free deflections under the wheels come from the
+    cached columns (:func:`_wheel_dots`) before the solve, and the contact forces join the load of
+    that one solve. Otherwise the free solution is solved first, the contact forces' part added
+    from the columns, and the supports' active set iterated."""
     n = u.shape[0]
     nv = q.shape[0]
     ns = sw_dofs.shape[0]
-    nst = stop_b.shape[0]
     nw = y0.shape[0]
+    fused = ns == 0 and M.shape[0] - 1 <= FUSED_P
     MC = _pack_bands(M, C)
     LT = np.empty((n, L.shape[0]))
     invD = np.empty(n)
     _factor_rows(L, D, LT, invD)
+    if fused:
+        Md, Cd, Lf, Lb, invDf = _fused_rows(M, C, L, D)
+        tMp, tCp = np.zeros(n + 2 * FUSED_P), np.zeros(n + 2 * FUSED_P)
+        _fused_start(u, v, a, tMp, tCp, nc)
+    else:
+        Md, Cd, Lf, Lb, invDf = np.empty((0, 0)), np.empty((0, 0)), np.empty((0, 0)), np.empty((0, 0)), np.empty(0)
+        tMp, tCp = np.empty(0), np.empty(0)
     Kv_eff = Kv + nc.a0 * Mv + nc.a1 * Cv
     Kvinv = np.empty((nv, nv))
     _vehicle_inverse(Kv_eff, stop_b, stop_k, stop_on, Kvinv)
     tmpM, tmpC = np.empty(n), np.empty(n)
     _start_history(u, v, a, tmpM, tmpC, nc)
-    base = np.empty(n)
+    base = np.zeros(n)
     sol = np.zeros(n)
     rhs2, tmp2, vnew2 = np.empty((n, 1)), np.empty((n, 1)), np.empty((n, 1))
     work = np.empty_like(Kb)
@@ -197,6 +280,7 @@ def coupled_block(nsteps, nc, t0,
     ctmp = np.empty((4, n))
     G = np.empty((nw, nw))
     dfree = np.empty(nw)
+    w0 = np.empty(nw)
     changes, unsettled, unconverged, k_out = 0, 0, 0, 0
     for s in range(1, nsteps + 1):
         t = t0 + s * nc.dt
@@ -206,9 +290,6 @@ def coupled_block(nsteps, nc, t0,
             onmesh[j] = N[j, 0] != 0.0 or N[j, 2] != 0.0
             if onmesh[j] and not (tags[j, 0] == dofs[j, 0] and tags[j, 2] == dofs[j, 2]):
                 _refresh_columns(LT, invD, dofs[j], cols, tags, j, ctmp)
-        for i in range(n):
-            base[i] = f_const[i]
-        _mv2_add_t(MC, tmpM, tmpC, base)
         for k in range(nv):
             hmv[k], hcv[k] = _history_terms(q[k], qd[k], qdd[k], nc)
         for i in range(nv):
@@ -216,84 +297,85 @@ def coupled_block(nsteps, nc, t0,
             for k in range(nv):
                 acc += Mv[i, k] * hmv[k] + Cv[i, k] * hcv[k]
             bv[i] = acc
-        for it in range(max_iter + 1):
+        if fused:
             for i in range(n):
-                sol[i] = base[i]
-            if ns > 0:
-                for i in range(n):
-                    rhs2[i, 0] = 0.0
-                    tmp2[i, 0] = tmpC[i]
-                switch_mv_add(sw_dofs, sw_C, active, tmp2, rhs2, 1.0)
-                switch_loads_add(sw_dofs, sw_f0, active, rhs2)
-                for i in range(n):
-                    sol[i] += rhs2[i, 0]
-            _ldl_solve1_t(LT, invD, sol)
-            for i in range(nv):
-                bvs[i] = bv[i]
-            for k in range(nst):
-                if stop_on[k]:
-                    for i in range(nv):
-                        bvs[i] += stop_k[k] * stop_onset[k] * stop_b[k, i]
-            for i in range(nv):
-                acc = 0.0
-                for k in range(nv):
-                    acc += Kvinv[i, k] * bvs[k]
-                q0[i] = acc
-            for i in range(nw):
-                w0 = 0.0
-                if onmesh[i]:
-                    for c in range(4):
-                        w0 += N[i, c] * sol[dofs[i, c]]
-                dfree[i] = q0[wheel_dofs[i]] - w0 - prof[s - 1, i]
-                for j in range(nw):
-                    g = Kvinv[wheel_dofs[i], wheel_dofs[j]]
-                    if onmesh[i] and onmesh[j]:
-                        for c in range(4):
-                            for b in range(4):
-                                g += N[i, c] * cols[j, b, dofs[i, c]] * N[j, b]
-                    G[i, j] = g
-            if contact_newton(G, dfree, lin, C_H, k_H, F0, d0, delta, F, tol, 60) > 60:
-                unconverged += 1
-            for j in range(nw):
-                if onmesh[j] and F[j] != 0.0:
-                    f0, f1, f2, f3 = F[j] * N[j, 0], F[j] * N[j, 1], F[j] * N[j, 2], F[j] * N[j, 3]
-                    for i in range(n):
-                        sol[i] += f0 * cols[j, 0, i] + f1 * cols[j, 1, i] + f2 * cols[j, 2, i] + f3 * cols[j, 3, i]
-                for i in range(nv):
-                    q0[i] -= F[j] * Kvinv[i, wheel_dofs[j]]
-            ch_r, ch_v = 0, 0
-            if ns > 0:
-                for i in range(n):
-                    rhs2[i, 0] = sol[i]
-                    vnew2[i, 0] = nc.a1 * (sol[i] - u[i]) - nc.a4 * v[i] - nc.a5 * a[i]
-                ch_r = update_active(sw_dofs, sw_g, sw_g0, sw_r, sw_K, sw_C, sw_f0, rhs2, vnew2, active)
-            for k in range(nst):
-                dl = 0.0
-                for i in range(nv):
-                    dl += stop_b[k, i] * q0[i]
-                if (dl > stop_onset[k]) != stop_on[k]:
-                    stop_on[k] = not stop_on[k]
-                    ch_v += 1
-            if ch_r + ch_v == 0:
-                break
-            changes += ch_r + ch_v
-            if it == max_iter:
-                unsettled += 1
-                break
-            if ch_r > 0:
-                work[:, :] = Kb
-                add_switchables(work, sw_dofs, sw_K, active, 1.0)
-                add_switchables(work, sw_dofs, sw_C, active, nc.a1)
-                ldl_factor(work, L, D)
-                _factor_rows(L, D, LT, invD)
-                for j in range(nw):
-                    for c in range(4):
-                        tags[j, c] = -1
-                    if onmesh[j]:
-                        _refresh_columns(LT, invD, dofs[j], cols, tags, j, ctmp)
-            if ch_v > 0:
+                base[i] += f_const[i]           # base is zero here (_fused_solve_update zeroes it)
+            _fused_load(Md, Cd, base, tMp, tCp)
+            _wheel_dots(cols, onmesh, N, base, w0)
+            for it in range(max_iter + 1):
+                ch_v, bad = _vehicle_and_contact(w0, bv, Kvinv, stop_b, stop_onset, stop_k, stop_on, wheel_dofs,
+                                                 N, dofs, onmesh, cols, prof[s - 1], lin, C_H, k_H, F0, d0,
+                                                 F, delta, tol, q0, bvs, G, dfree)
+                unconverged += bad
+                if ch_v == 0:
+                    break
+                changes += ch_v
+                if it == max_iter:
+                    unsettled += 1
+                    break
                 _vehicle_inverse(Kv_eff, stop_b, stop_k, stop_on, Kvinv)
-        _newmark_update(sol, u, v, a, tmpM, tmpC, nc)
+            for j in range(nw):
+                if onmesh[j]:
+                    for c in range(4):
+                        base[dofs[j, c]] += F[j] * N[j, c]
+            _fused_solve_update(Lf, Lb, invDf, base, u, v, a, tMp, tCp, nc)
+        else:
+            for i in range(n):
+                base[i] = f_const[i]
+            _mv2_add_t(MC, tmpM, tmpC, base)
+            for it in range(max_iter + 1):
+                for i in range(n):
+                    sol[i] = base[i]
+                if ns > 0:
+                    for i in range(n):
+                        rhs2[i, 0] = 0.0
+                        tmp2[i, 0] = tmpC[i]
+                    switch_mv_add(sw_dofs, sw_C, active, tmp2, rhs2, 1.0)
+                    switch_loads_add(sw_dofs, sw_f0, active, rhs2)
+                    for i in range(n):
+                        sol[i] += rhs2[i, 0]
+                _ldl_solve1_t(LT, invD, sol)
+                for i in range(nw):
+                    w = 0.0
+                    if onmesh[i]:
+                        for c in range(4):
+                            w += N[i, c] * sol[dofs[i, c]]
+                    w0[i] = w
+                ch_v, bad = _vehicle_and_contact(w0, bv, Kvinv, stop_b, stop_onset, stop_k, stop_on, wheel_dofs,
+                                                 N, dofs, onmesh, cols, prof[s - 1], lin, C_H, k_H, F0, d0,
+                                                 F, delta, tol, q0, bvs, G, dfree)
+                unconverged += bad
+                for j in range(nw):
+                    if onmesh[j] and F[j] != 0.0:
+                        f0, f1, f2, f3 = F[j] * N[j, 0], F[j] * N[j, 1], F[j] * N[j, 2], F[j] * N[j, 3]
+                        for i in range(n):
+                            sol[i] += f0 * cols[j, 0, i] + f1 * cols[j, 1, i] + f2 * cols[j, 2, i] + f3 * cols[j, 3, i]
+                ch_r = 0
+                if ns > 0:
+                    for i in range(n):
+                        rhs2[i, 0] = sol[i]
+                        vnew2[i, 0] = nc.a1 * (sol[i] - u[i]) - nc.a4 * v[i] - nc.a5 * a[i]
+                    ch_r = update_active(sw_dofs, sw_g, sw_g0, sw_r, sw_K, sw_C, sw_f0, rhs2, vnew2, active)
+                if ch_r + ch_v == 0:
+                    break
+                changes += ch_r + ch_v
+                if it == max_iter:
+                    unsettled += 1
+                    break
+                if ch_r > 0:
+                    work[:, :] = Kb
+                    add_switchables(work, sw_dofs, sw_K, active, 1.0)
+                    add_switchables(work, sw_dofs, sw_C, active, nc.a1)
+                    ldl_factor(work, L, D)
+                    _factor_rows(L, D, LT, invD)
+                    for j in range(nw):
+                        for c in range(4):
+                            tags[j, c] = -1
+                        if onmesh[j]:
+                            _refresh_columns(LT, invD, dofs[j], cols, tags, j, ctmp)
+                if ch_v > 0:
+                    _vehicle_inverse(Kv_eff, stop_b, stop_k, stop_on, Kvinv)
+            _newmark_update(sol, u, v, a, tmpM, tmpC, nc)
         for i in range(nv):
             an = nc.a0 * (q0[i] - q[i]) - nc.a2 * qd[i] - nc.a3 * qdd[i]
             qd[i] = qd[i] + nc.dt * ((1.0 - nc.gamma) * qdd[i] + nc.gamma * an)
