@@ -24,6 +24,8 @@ STATUS_PERIOD_S = 0.05     # s: at most this often a progress status (ownership 
 FINAL_STATUS_WAIT_S = 3.0     # s, longest wait for the stages to acknowledge the last status
 TICK_BACKSTOP_S = 2.0      # s without a tick before the spin loop ticks instead (see poll)
 STATUS_BEAT_S = 1.0        # s: the status is repeated at least this often (stages see the source alive)
+ABORT_LINGER_S = 2.0        # s, longest an aborted source keeps its status up for readers still matching
+ABORT_LINGER_STABLE_S = 0.7  # s without a new matched reader that end the linger early
 
 FLOW_PARAMS = {
     "stages": Param(["rail", "sleepers"], "stages that must acknowledge every step", ptype="str[]",
@@ -275,6 +277,19 @@ class FlowSource(Node):
         s.message = aborted or self.waiting_msg or ("finished" if self.finished else "running")
         self.status_pub.publish(s)
 
+    def _linger_for_late_readers(self):
+        """An aborted run (e.g. this source started second on a graph) keeps its latched status up
+        until its number of matched readers has not changed for ABORT_LINGER_STABLE_S, at most
+        ABORT_LINGER_S: nodes still discovering this process (it may end within a few ms of its
+        start) then learn that the run was aborted and why, instead of never hearing of it."""
+        t0 = last_change = time.monotonic()
+        n = self.status_pub.get_subscription_count()
+        while (now := time.monotonic()) - t0 < ABORT_LINGER_S and now - last_change < ABORT_LINGER_STABLE_S:
+            time.sleep(0.05)
+            m = self.status_pub.get_subscription_count()
+            if m != n:
+                n, last_change = m, time.monotonic()
+
     def close(self):
         if not self.finished:
             self._status(aborted=f"source stopped at step {self.published}")
@@ -282,6 +297,8 @@ class FlowSource(Node):
         # the process leaves without the interpreter's teardown): wait until every matched
         # subscriber has acknowledged it (reliable QoS), at most FINAL_STATUS_WAIT_S.
         from rclpy.duration import Duration
+        if self._aborted:
+            self._linger_for_late_readers()
         if not self.status_pub.wait_for_all_acked(Duration(seconds=FINAL_STATUS_WAIT_S)):
             self.get_logger().warning(f"the last status was not acknowledged by every subscriber within "
                                       f"{FINAL_STATUS_WAIT_S} s")
