@@ -15,7 +15,6 @@ stop every node (exit 128 + signal). Bad parameters or configuration: exit 2, no
 """
 from __future__ import annotations
 
-import faulthandler
 import importlib
 import json
 import signal
@@ -30,27 +29,27 @@ def group_command_arg(specs):
 
 
 def run_group(specs):
-    """Run the node specs in this process on one EventsExecutor; returns the exit code."""
+    """Run the node specs in this process on one EventsExecutor; returns the exit code (ends the
+    process instead once a node was built or refused: nodes/common.run_and_exit)."""
     import rclpy
-    from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor
     from rclpy.parameter import Parameter
     from rclpy.signals import SignalHandlerOptions
 
-    from .nodes.common import ConfigProblem, ParameterError, exit_now, leave_dds, poll
+    from .nodes.common import catch_stop_signals, poll, run_and_exit
     classes = {s.executable: importlib.import_module(f"railsim_nodes.nodes.{s.executable}").NODE for s in specs}
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    stop = {"sig": 0}
-    for s in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(s, lambda signum, _f: stop.__setitem__("sig", signum))
-    faulthandler.register(signal.SIGUSR1, all_threads=True)    # `kill -USR1 PID`: where is it stuck?
+    stop = catch_stop_signals()
     ex = EventsExecutor()
-    live, gone, code = [], [], 0
-    try:
+    built, live = [], []
+
+    def spin():
         for spec in specs:
             params = [Parameter(k, value=v) for k, v in spec.params.items()]
-            live.append(classes[spec.executable](name=spec.name, overrides=params))
-            ex.add_node(live[-1])
+            built.append(classes[spec.executable](name=spec.name, overrides=params))
+            live.append(built[-1])
+            ex.add_node(built[-1])
+        code = 0
         while live and not stop["sig"] and rclpy.ok():
             ex.spin_once(timeout_sec=0.05)
             for n in live:
@@ -59,36 +58,20 @@ def run_group(specs):
                 live.remove(n)
                 code = code or int(getattr(n, "exit_code", 0) or 0)
                 _leave(ex, n)
-                gone.append(n)
             if code:
                 break
         if stop["sig"]:
             code = 128 + stop["sig"]
             for n in live:
                 n.get_logger().info(f"stopping on signal {signal.Signals(stop['sig']).name}")
-    except ParameterError as e:                 # the messages of a node's own process (nodes/common.py)
-        print(f"invalid parameter: {e}", file=sys.stderr)
-        code = 2
-    except ConfigProblem as e:
-        print(f"invalid configuration:\n{e}", file=sys.stderr)
-        code = 2
-    except ExternalShutdownException:
-        code = 128 + (stop["sig"] or signal.SIGINT)
-    except Exception:
-        import traceback
-        traceback.print_exc()
-        code = 1
-    finally:
+        return code
+
+    def close(code):
         for n in live:
             _leave(ex, n)
-        ex.shutdown()
-        for n in gone + live:       # only now: the executor may hold events of a node that left
-            leave_dds(n)
-        if gone or live:
-            exit_now(code)          # as a node's own process (nodes/common.leave_dds)
-        if rclpy.ok():
-            rclpy.shutdown()
-    return code
+        return code
+
+    return run_and_exit(spin, close, ex, stop, built)
 
 
 def _leave(ex, node):

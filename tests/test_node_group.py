@@ -6,12 +6,16 @@ instances. The recording, read back with the independent mcap + mcap_ros2 reader
 (topic, step) exactly once per namespace and the batch's values."""
 import os
 import signal
+import subprocess
+import sys
 
 import numpy as np
+import pytest
 
 from railsim_nodes import topics as T
-from railsim_nodes.graph import build_graph
+from railsim_nodes.graph import NodeSpec, build_graph
 from railsim_nodes.launcher import process_units
+from railsim_nodes.node_group import group_command_arg
 from railsim_nodes.physics.config import load_scenario
 from railsim_nodes.physics.runs import run_method
 
@@ -113,18 +117,23 @@ def test_killed_group_is_respawned(tmp_path):
     assert_forces_equal_the_batch(msgs, ("static",))
 
 
-def test_group_with_a_bad_parameter_exits_2(tmp_path):
-    """A group whose second node has an invalid parameter: exit 2 with the node's own message,
-    nothing run (the first node closed again)."""
-    import subprocess
-    import sys
+STATIC = NodeSpec("rail_beam_solver", "rail_beam_solver_static", {"method": "static", "namespace": "static"})
+BAD_METHOD = NodeSpec("rail_beam_solver", "rail_beam_solver_bad", {"method": "sideways"})
+BAD_CONFIG = NodeSpec("rail_beam_solver", "rail_beam_solver_bad", {"overrides": ["run.duration=-1"]})
 
-    from railsim_nodes.graph import NodeSpec
-    from railsim_nodes.node_group import group_command_arg
-    specs = [NodeSpec("rail_beam_solver", "rail_beam_solver_static", {"method": "static", "namespace": "static"}),
-             NodeSpec("rail_beam_solver", "rail_beam_solver_bad", {"method": "sideways"})]
+
+@pytest.mark.parametrize("specs,needles,n_built", [
+    ([BAD_METHOD, STATIC], ["invalid parameter", "sideways"], 0),
+    ([STATIC, BAD_METHOD], ["invalid parameter", "sideways"], 1),
+    ([BAD_CONFIG, STATIC], ["invalid configuration:", "run.duration"], 0),
+], ids=["first-node-bad-parameter", "second-node-bad-parameter", "bad-configuration"])
+def test_group_with_a_bad_parameter_exits_2(specs, needles, n_built):
+    """A group one of whose nodes has an invalid parameter or configuration: exit 2 with the node's
+    own message, nothing run (a node built before it closed again, none built after it)."""
     p = subprocess.run([sys.executable, "-m", "railsim_nodes.node_group", group_command_arg(specs)],
                        env=ros_env(new_domain()), capture_output=True, text=True, timeout=120)
-    assert p.returncode == 2, p.stdout + p.stderr
-    assert "invalid parameter" in p.stderr and "sideways" in p.stderr, p.stderr
-    assert "Traceback" not in p.stderr
+    out = p.stdout + p.stderr
+    assert p.returncode == 2, out
+    assert all(n in p.stderr for n in needles), out
+    assert "Traceback" not in out and "Fatal Python error" not in out, out
+    assert out.count("static rail, ") == n_built, out       # the start line of a rail solver built

@@ -257,6 +257,43 @@ def _spin(factory, args):
     except _rclpy.RCLError as e:
         print(f"cannot start ROS: {_rcl_reason(e)}", file=sys.stderr)
         return 2
+    stop = catch_stop_signals()
+    executor = EventsExecutor()
+    nodes = []
+    phase = {"closing": None, "closed": None}
+    done = threading.Event()
+
+    def spin():
+        node = factory()
+        nodes.append(node)
+        _watch_the_end(node, stop, phase, done)
+        executor.add_node(node)
+        while rclpy.ok() and not stop["sig"] and not getattr(node, "finished", False):
+            executor.spin_once(timeout_sec=0.05)
+            poll(node)
+        if stop["sig"]:
+            node.get_logger().info(f"stopping on signal {signal.Signals(stop['sig']).name}")
+            return 128 + stop["sig"]
+        return getattr(node, "exit_code", 0) or 0
+
+    def close(code):
+        phase["closing"] = time.monotonic()
+        for node in nodes:
+            try:
+                node.close()
+            except Exception as e:  # a flush error must not hide the exit code
+                print(f"error while closing: {e}", file=sys.stderr)
+                code = code or 1
+        phase["closed"] = time.monotonic()
+        return code
+
+    return run_and_exit(spin, close, executor, stop, nodes, done)
+
+
+def catch_stop_signals():
+    """SIGINT and SIGTERM noted in the returned ``stop["sig"]`` for the spin loop to end on (the
+    callback in progress completes first); SIGUSR1 prints every thread's stack (`kill -USR1 PID`:
+    where is it stuck?)."""
     stop = {"sig": 0}
 
     def on_signal(signum, _frame):
@@ -264,32 +301,33 @@ def _spin(factory, args):
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    faulthandler.register(signal.SIGUSR1, all_threads=True)    # `kill -USR1 PID`: where is it stuck?
-    node = None
-    code = 0
-    executor = EventsExecutor()
-    phase = {"closing": None, "closed": None}
-    done = threading.Event()
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
+    return stop
+
+
+def run_and_exit(spin, close, executor, stop, nodes, done=None):
+    """The end of a node process (one node, or a group: railsim_nodes.node_group). ``spin()`` builds
+    the nodes (appending each to ``nodes`` once built), spins them and returns the exit code; what
+    it raises gives the code instead: a parameter or configuration refused, its message and 2 (the
+    garbage collector off: a half-built node must not be collected mid-teardown, a segfault seen
+    once); ROS shut down from outside, 128 + the signal (SIGINT if none); any other error, its
+    traceback and 1. Then ``close(code)`` flushes what the nodes hold and returns the code, the
+    executor shuts down, every built node leaves DDS (:func:`leave_dds`; only now: the executor may
+    hold events of a node that left a group), ``done`` (the end watch's stop) is set, and the
+    process ends with the code (:func:`exit_now`: no node-handle destroy, no context shutdown) if a
+    node was built or one was refused (the half-built one not torn down); otherwise ROS shuts down
+    and the code is returned."""
+    code, refused = 0, False
     try:
-        node = factory()
-        _watch_the_end(node, stop, phase, done)
-        executor.add_node(node)
-        while rclpy.ok() and not stop["sig"] and not getattr(node, "finished", False):
-            executor.spin_once(timeout_sec=0.05)
-            poll(node)
-        if stop["sig"]:
-            code = 128 + stop["sig"]
-            node.get_logger().info(f"stopping on signal {signal.Signals(stop['sig']).name}")
-        elif getattr(node, "exit_code", 0):
-            code = node.exit_code
+        code = spin()
     except ParameterError as e:
-        gc.disable()                # the half-built node must not be collected mid-teardown (a segfault, seen once)
+        gc.disable()
         print(f"invalid parameter: {e}", file=sys.stderr)
-        code = 2
+        code, refused = 2, True
     except ConfigProblem as e:
         gc.disable()
         print(f"invalid configuration:\n{e}", file=sys.stderr)
-        code = 2
+        code, refused = 2, True
     except ExternalShutdownException:
         code = 128 + (stop["sig"] or signal.SIGINT)
     except Exception:
@@ -297,21 +335,13 @@ def _spin(factory, args):
         traceback.print_exc()
         code = 1
     finally:
-        phase["closing"] = time.monotonic()
-        if node is not None:
-            try:
-                node.close()
-            except Exception as e:  # a flush error must not hide the exit code
-                print(f"error while closing: {e}", file=sys.stderr)
-                code = code or 1
-        phase["closed"] = time.monotonic()
+        code = close(code)
         executor.shutdown()
-        if node is not None:
+        for node in nodes:
             leave_dds(node)
+        if done is not None:
             done.set()
-            exit_now(code)          # see leave_dds: no node-handle destroy, no context shutdown
-        done.set()
-        if code == 2:               # refused before the node was built: end without destroying the half-built one
+        if nodes or refused:
             exit_now(code)
         if rclpy.ok():
             rclpy.shutdown()
