@@ -95,6 +95,23 @@ def rrd_pass_bars(path, entity):
     return out
 
 
+def run_killing_the_settlement_node(out, after_pass, sets=()):
+    """``railsim run --respawn`` of the scenario (``sets`` on it) into ``out``, the source paced
+    (rate_factor 0.25, so the pass is still running); SIGKILL of the settlement node just after it
+    published the track state of pass ``after_pass``: the launcher respawns it, it resumes from its
+    state file, and the run ends with 0."""
+    la = railsim(ros_env(new_domain()), "run", SCENARIO, "--out", str(out), "--respawn",
+                 "--source-param", "rate_factor=0.25", *set_args(sets))
+    try:
+        la.wait_for_output(f"track state of pass {after_pass}", 90)
+        pid = next(int(x.split("pid ")[1].rstrip(")\n")) for x in la.lines if "started settlement" in x)
+        os.kill(pid, signal.SIGKILL)
+        assert la.wait(120) == 0, la.output
+    finally:
+        la.kill()
+    assert "respawning it" in la.output and "resumed from" in la.output, la.output
+
+
 def test_settlement_run_equals_the_in_process_loop(tmp_path, reference):
     ref, S, watched = reference
     out = tmp_path / "run"
@@ -117,16 +134,7 @@ def test_killing_the_settlement_node_mid_life_loses_no_pass(tmp_path, reference)
     and takes pass 2's steps from the solvers' history: the same loop as in-process."""
     ref, S, watched = reference
     out = tmp_path / "run"
-    la = railsim(ros_env(new_domain()), "run", SCENARIO, "--out", str(out), "--respawn",
-                 "--source-param", "rate_factor=0.25")
-    try:
-        la.wait_for_output("track state of pass 2", 90)
-        pid = next(int(x.split("pid ")[1].rstrip(")\n")) for x in la.lines if "started settlement" in x)
-        os.kill(pid, signal.SIGKILL)
-        assert la.wait(120) == 0, la.output
-    finally:
-        la.kill()
-    assert "respawning it" in la.output and "resumed from" in la.output, la.output
+    run_killing_the_settlement_node(out, after_pass=2)
     assert_same_loop(out, ref)
     assert_recording(out, ref, S, watched)
 
@@ -235,16 +243,7 @@ def test_killing_the_settlement_node_mid_jump_loses_nothing(tmp_path, reference_
     pass 1 — the predicted end of the first jump, whose corrector is pending in the node's state —
     the respawned node resumes with the pending prediction: the same loop as in-process."""
     out = tmp_path / "run"
-    la = railsim(ros_env(new_domain()), "run", SCENARIO, "--out", str(out), "--respawn",
-                 "--source-param", "rate_factor=0.25", *set_args(ORDER2))
-    try:
-        la.wait_for_output("track state of pass 1", 90)
-        pid = next(int(x.split("pid ")[1].rstrip(")\n")) for x in la.lines if "started settlement" in x)
-        os.kill(pid, signal.SIGKILL)
-        assert la.wait(120) == 0, la.output
-    finally:
-        la.kill()
-    assert "respawning it" in la.output and "resumed from" in la.output, la.output
+    run_killing_the_settlement_node(out, after_pass=1, sets=ORDER2)
     assert_order2_recording(out, reference_order2)
 
 
