@@ -8,9 +8,10 @@ import sys
 import numpy as np
 import pytest
 
-from railsim_nodes import cli
 from railsim_nodes.physics.config import ConfigError
 from railsim_nodes.physics.settlement_config import load_settlement
+
+from config_problems import assert_refused
 
 BAD = [
     ("settlement.law=smith", "settlement.law", "one of: shenton, sato, varandas, guerin"),
@@ -31,12 +32,8 @@ BAD = [
 @pytest.mark.parametrize("setting,key,allowed", BAD)
 def test_bad_settlement_section_is_refused(setting, key, allowed, tmp_path, capsys):
     out = tmp_path / "out"
-    assert cli.main(["settle", "settlement", "--out", str(out), "--set", "settlement.law=varandas",
-                     "--set", setting]) == 2
-    err = capsys.readouterr().err
-    line = next((ln for ln in err.splitlines() if f": {key} = " in ln), None)
-    assert line is not None and allowed in line, err
-    assert "Traceback" not in err and not out.exists()
+    assert_refused(["settle", "settlement", "--out", str(out), "--set", "settlement.law=varandas", "--set", setting],
+                   out, key, allowed, capsys)
 
 
 def test_scenario_without_settlement_section():

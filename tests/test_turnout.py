@@ -24,6 +24,7 @@ from railsim_nodes.physics.system import StaticSolver
 from railsim_nodes.physics.track import seat_support
 
 from analytic.hetenyi import rigid_beam, winkler_beam
+from config_problems import assert_refused
 
 SHORT = "turnout_short"
 ENTRY = "track.bearers=[{sleepers: [6, 8], type: bearer, length: 3.0, rail_seats: %s, main_seats: %s}]"
@@ -53,11 +54,7 @@ BAD = [
 def test_bad_bearers_are_refused(setting, key, allowed, tmp_path, capsys):
     """Each mistake: exit 2, a line naming the key, its value and what is allowed; nothing written."""
     out = tmp_path / "out"
-    assert cli.main(["batch", SHORT, "--out", str(out), "--quiet", "--set", setting]) == 2
-    err = capsys.readouterr().err
-    line = next((ln for ln in err.splitlines() if f": {key} = " in ln), None)
-    assert line is not None and allowed in line, err
-    assert "Traceback" not in err and not out.exists()
+    assert_refused(["batch", SHORT, "--out", str(out), "--quiet", "--set", setting], out, key, allowed, capsys)
 
 
 @pytest.mark.parametrize("seats,allowed", [([1.3], "2 to 4 rail-seat positions"),
@@ -72,12 +69,9 @@ def test_bad_sleeper_file_seats_are_refused(seats, allowed, tmp_path, capsys):
     d.pop("main_seats")
     p.write_text(yaml.safe_dump(d))
     out = tmp_path / "out"
-    assert cli.main(["settle", str(root / "scenarios" / f"{SHORT}.yaml"), "--out", str(out), "--quiet"]) == 2
-    err = capsys.readouterr().err
     key = "rail_seats" if len(seats) == 1 else "main_seats"
-    line = next((ln for ln in err.splitlines() if "bearer.yaml" in ln and f": {key} = " in ln), None)
-    assert line is not None and allowed in line, err
-    assert not out.exists()
+    assert_refused(["settle", str(root / "scenarios" / f"{SHORT}.yaml"), "--out", str(out), "--quiet"], out, key,
+                   allowed, capsys, in_file="bearer.yaml")
 
 
 def test_the_graph_refuses_bearers(tmp_path, capsys):
