@@ -350,3 +350,38 @@ def test_bump_stop():
     assert np.abs(res).max() < 1e-8 * np.abs(rec["q"] @ veh.K.T).max()
     veh0, rec0 = run(0.0)
     assert dl.max() < (rec0["q"] @ veh.stop_b[0]).max()
+
+
+@pytest.mark.parametrize("case", ["dip with separation", "bump stop"])
+def test_fused_step_equals_the_general_step(case):
+    """Without unilateral supports the coupled step runs fused (the free deflections under the
+    wheels from the cached inverse columns before the one rail solve, the contact forces in its
+    load); the general step (solve, then add the contact forces' part from the columns) must give
+    the same run to round-off (1e-9 of each quantity's peak), with separation (the 5 mm dip) and
+    with a bump stop switching (the 4 mm rise)."""
+    rail = winkler_rail()
+    if case == "bump stop":
+        spec = VehicleSpec("stop", [RigidBody("body", 1e4, 0.0, 0.0), RigidBody("ws", MU, 0.0, 0.0)],
+                           [Suspension("body", "ws", 0.0, 1e6, 2e4, gap=2e-3, k_stop=50e6)], ["ws"], WHEEL_RADIUS)
+        veh, d, lead = assemble(spec), -4e-3, 9.5
+    else:
+        veh, d, lead = assemble(y25_half_bogie()), 5e-3, 9.0
+
+    def profile(y):
+        s = np.clip((y - 10.0) / 0.5, 0.0, 1.0)
+        return d / 2 * (1 - np.cos(2 * np.pi * s))
+
+    runs = []
+    for fused in (True, False):
+        cs = CoupledSolver(rail, veh, 27.78, lead, 1e-4, profile=profile, fused=fused)
+        cs.start_static()
+        runs.append((cs.advance(1500, 1), cs.loss_of_contact, cs.changes))
+    (a, loss_a, ch_a), (b, loss_b, ch_b) = runs
+    if case == "bump stop":
+        assert ch_a > 0
+    else:
+        assert np.all(loss_a[0] >= 1)
+    for k in ("contact_force", "contact_deflection", "u", "v", "q", "qdd"):
+        np.testing.assert_allclose(a[k], b[k], rtol=0, atol=1e-9 * np.abs(b[k]).max(), err_msg=k)
+    np.testing.assert_array_equal(loss_a[0], loss_b[0])
+    assert ch_a == ch_b

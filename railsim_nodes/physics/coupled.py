@@ -95,8 +95,9 @@ class CoupledSolver:
     ``start_static`` then ``advance`` (repeatedly)."""
 
     def __init__(self, rail: RailModel, vehicle: VehicleModel, speed, lead0, dt, law="hertz", profile=None,
-                 wheel_profiles=None, max_iter=30):
+                 wheel_profiles=None, max_iter=30, fused=True):
         self.rail, self.veh = rail, vehicle
+        self.fused = bool(fused)        # False: the general step even without unilateral supports (tests)
         self.speed, self.lead0, self.dt = float(speed), float(lead0), float(dt)
         self.law = ContactLaw.for_wheels(law, vehicle.spec.wheel_radius, vehicle.static_wheel_loads)
         self.steps_per_contact_period = check_contact_step(self.dt, self.law.k_H, vehicle.unsprung_mass)
@@ -250,7 +251,7 @@ class CoupledSolver:
             y0, self.speed, prof, lin, C_H, k_H, F0, d0, self.F, self.delta,
             self.in_contact, self.n_loss, self.steps_off, self.cols, self.tags,
             self.tol, self.max_iter, out_every, rec["u"], rec["v"], rec["a"], rec["active"],
-            rec["q"], rec["qd"], rec["qdd"], rec["contact_force"], rec["contact_deflection"], sys.shear_phi)
+            rec["q"], rec["qd"], rec["qdd"], rec["contact_force"], rec["contact_deflection"], sys.shear_phi, self.fused)
         self.changes += ch
         self.unsettled += un
         self.unconverged += nc_

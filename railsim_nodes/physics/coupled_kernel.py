@@ -228,7 +228,7 @@ def coupled_block(nsteps, nc, t0,
                   y0, speed, prof, lin, C_H, k_H, F0, d0, F, delta,
                   in_contact, n_loss, steps_off, cols, tags,
                   tol, max_iter, out_every, U_out, V_out, A_out, act_out,
-                  Q_out, Qd_out, Qdd_out, F_out, D_out, phi=None):
+                  Q_out, Qd_out, Qdd_out, F_out, D_out, phi=None, allow_fused=True):
     """Advance the coupled system ``nsteps`` Newmark steps from time t0 (s).
 
     Rail: states u, v, a (n,), ``Kb = K + a0 M + a1 C`` without switchables, L, D its factor with
@@ -247,12 +247,12 @@ def coupled_block(nsteps, nc, t0,
     dynamic rail (:func:`kernels._fused_step`): the free deflections under the wheels come from the
     cached columns (:func:`_wheel_dots`) before the solve, and the contact forces join the load of
     that one solve. Otherwise the free solution is solved first, the contact forces' part added
-    from the columns, and the supports' active set iterated."""
+    from the columns, and the supports' active set iterated (also without them if not ``allow_fused``)."""
     n = u.shape[0]
     nv = q.shape[0]
     ns = sw_dofs.shape[0]
     nw = y0.shape[0]
-    fused = ns == 0 and M.shape[0] - 1 <= FUSED_P
+    fused = allow_fused and ns == 0 and M.shape[0] - 1 <= FUSED_P
     MC = _pack_bands(M, C)
     LT = np.empty((n, L.shape[0]))
     invD = np.empty(n)
