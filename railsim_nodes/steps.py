@@ -477,7 +477,12 @@ class StageOwners:
         return changed
 
     def _assign(self, stage, instance, node):
-        first = self.acked[stage] + 1
+        # From the slowest stage's next step, not this stage's own: a consumer (e.g. the recorder)
+        # may never get the last steps of an owner killed right after publishing them (its
+        # writers not yet matched by that consumer: transient-local history dies with the
+        # process). Steps redone this way are taken by each consumer once (the first copy of
+        # the step's owner); at the first assignment every stage is at first_step - 1.
+        first = min(self.acked[stage], self.slowest()) + 1
         self.owner[stage], self.owner_node[stage] = instance, node
         self.history.append((stage, instance, first))
         self.events.append(f"stage {stage!r}: {node} ({instance}) active from step {first}")

@@ -188,6 +188,28 @@ def test_owners_first_heard_owns_standby_takes_over_on_silence_and_retirement():
     assert any("retired" in e for e in o.take_events())
 
 
+def test_successor_starts_after_the_slowest_stage():
+    """An owner killed right after publishing and acknowledging steps may have reached only some
+    consumers (the recorder had not matched its writers yet: seen in CI). Its successor redoes
+    the steps from the slowest stage's next one; consumers take each step once."""
+    o = StageOwners(["rail", "sleepers", "recorder"], silence_s=1.5)
+    for st, inst in (("rail", "a"), ("sleepers", "s"), ("recorder", "r")):
+        o.heard(st, inst, "/" + inst, -1, now=0.0)
+    o.heard("rail", "a", "/a", 5, now=0.5)
+    o.heard("sleepers", "s", "/s", 4, now=0.5)
+    o.heard("recorder", "r", "/r", 1, now=0.5)
+    o.heard("rail", "b", "/b", -1, now=1.9)                      # standby
+    for st, inst in (("sleepers", "s"), ("recorder", "r")):
+        o.heard(st, inst, "/" + inst, 4 if st == "sleepers" else 1, now=1.9)
+    assert o.tick(2.1)
+    assert o.owner["rail"] == "b" and o.history[-1] == ("rail", "b", 2)
+    assert o.acked["rail"] == 5                                  # the run's progress does not go back
+    o.heard("rail", "b", "/b", 3, now=2.2)
+    assert o.acked["rail"] == 5
+    o.heard("rail", "b", "/b", 6, now=2.3)
+    assert o.acked["rail"] == 6
+
+
 def test_completion_waits_only_for_what_the_run_publishes():
     # a replay of only /railsim/sleeper_forces into one sleeper solver, recorded with responses
     c = StepCompletion("recorder", ["/railsim/axle_loads", "/railsim/sleeper_forces", "/railsim/sleeper_response"])
