@@ -77,11 +77,15 @@ def test_summary_contents(mode, request):
     peak = {}
     for m in sc.rail_solver["methods"]:
         F = a[f"rail_{m}_sleeper_force"]
-        peak[m] = F[:, watched].max()
+        hi = a.get(f"rail_{m}_sleeper_force_peak", F)     # dynamic, coupled: over the internal time steps
+        lo = a.get(f"rail_{m}_sleeper_force_min", F)
+        assert (m == "static") == (f"rail_{m}_sleeper_force_peak" not in a)
+        assert np.all(hi >= F - rel * np.abs(F).max()) and np.all(lo <= F + rel * np.abs(F).max())
+        peak[m] = hi[:, watched].max()
         r = s["rail"][m]
-        assert r["peak_sleeper_force_N"] == pytest.approx(F.max(), rel=rel)
+        assert r["peak_sleeper_force_N"] == pytest.approx(hi.max(), rel=rel)
         assert r["peak_watched_sleeper_force_N"] == pytest.approx(peak[m], rel=rel)
-        assert r["min_support_force_N"] == pytest.approx(F.min(), rel=rel)
+        assert r["min_support_force_N"] == pytest.approx(lo.min(), rel=rel)
     rows = {r["method"]: r for r in s["method_comparison"]}
     assert list(rows) == sc.rail_solver["methods"] == ["static", "dynamic", "coupled"]
     assert s["reference_method"] == "coupled" and rows["coupled"]["difference_pct"] == 0.0
@@ -218,9 +222,12 @@ def test_innovative_sleeper_lowers_pressure(batch):
 
 # ------------------------------------------------------------------ coupled method (issue 8)
 def _coupled_numbers(s, a):
-    """Per wheel (summary entry, peak, min, static load) with the peaks recomputed from the file."""
+    """Per wheel (summary entry, peak, min, static load) with the peaks recomputed from the file
+    (the extremes over every coupled step: at least those of the output steps)."""
     F, F0 = a["rail_coupled_contact_force"], a["rail_coupled_static_wheel_loads"]
-    return [(w, F[:, j].max(), F[:, j].min(), F0[j]) for j, w in enumerate(s["coupled"]["wheels"])]
+    hi, lo = a["rail_coupled_contact_force_peak"], a["rail_coupled_contact_force_min"]
+    assert np.all(hi >= F - 1e-6 * F.max()) and np.all(lo <= F + 1e-6 * F.max())
+    return [(w, hi[:, j].max(), lo[:, j].min(), F0[j]) for j, w in enumerate(s["coupled"]["wheels"])]
 
 
 def test_coupled_summary_from_results_file(batch):

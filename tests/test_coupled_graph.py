@@ -75,7 +75,14 @@ def test_three_way_run_equals_the_batch_per_method(three_way):
         np.testing.assert_allclose(W, ref["rail_deflection"], rtol=1e-9, atol=1e-9 * np.abs(W).max())
         assert {x.source for x in msgs[T.in_namespace(T.SLEEPER_FORCES, m)]} == {f"rail_beam_solver_{m}/{m}"}
         watched = list(SC.sleeper_solver["watched"])
-        assert rows[m]["peak_sleeper_force_N"] == pytest.approx(ref["sleeper_force"][:, watched].max(), rel=1e-9)
+        peak = ref.get("sleeper_force_peak", ref["sleeper_force"])      # dynamic, coupled: over the internal steps
+        fm = by_step(msgs[T.in_namespace(T.SLEEPER_FORCES, m)])
+        for field, key in (("force_peak_left", "sleeper_force_peak"), ("force_min_left", "sleeper_force_min")):
+            X = np.array([getattr(x, field) for x in fm])
+            np.testing.assert_allclose(X, ref.get(key, ref["sleeper_force"]), rtol=1e-9,
+                                       atol=1e-6 * np.abs(ref["sleeper_force"]).max(), err_msg=field)
+        assert rows[m]["peak_sleeper_force_N"] == pytest.approx(peak[:, watched].max(), rel=1e-9)
+        assert summary["rail"][m]["peak_sleeper_force_N"] == pytest.approx(peak.max(), rel=1e-9)
     ref_peak = rows["coupled"]["peak_sleeper_force_N"]       # the reference when coupled runs (README)
     assert summary["reference_method"] == "coupled" and rows["coupled"]["difference_pct"] == 0.0
     for m in ("static", "dynamic"):
@@ -108,7 +115,9 @@ def test_contact_topic_is_recorded_and_decodable(three_way):
                             ("irregularity", "profile", 1e-9),
                             ("displacement", "vehicle_displacement", 1e-9),
                             ("acceleration", "vehicle_acceleration", 1e-7),
-                            ("position", "wheel_y", 1e-9)):
+                            ("position", "wheel_y", 1e-9),
+                            ("contact_force_max", "contact_force_peak", 1e-9),
+                            ("contact_force_min", "contact_force_min", 1e-9)):
         got = np.array([getattr(x, field) for x in c])
         np.testing.assert_allclose(got, ref[key], rtol=tol, atol=tol * max(np.abs(ref[key]).max(), 1e-9),
                                    err_msg=field)

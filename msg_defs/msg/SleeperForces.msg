@@ -11,3 +11,9 @@ uint32[] sleeper_id           # sleeper ids (0 = first sleeper along +y): every 
 float64[] position            # m, sleeper positions along the track
 float64[] force_left          # N, compression positive, left rail seat
 float64[] force_right         # N, compression positive, right rail seat
+float64[] force_peak_left     # N, largest left rail-seat force over the internal time steps of this output
+                              #   step (a dynamic or coupled solver takes several per output step; the peak
+                              #   of an impact falls between output steps); static: = force_left
+float64[] force_peak_right    # N, the same, right rail seat
+float64[] force_min_left      # N, smallest left rail-seat force over those internal steps
+float64[] force_min_right     # N, the same, right rail seat

@@ -15,3 +15,5 @@ float64[] displacement        # m or rad per DOF, from the unloaded springs; dow
 float64[] acceleration        # m/s^2 or rad/s^2 per DOF, downward / nose-down positive
 uint32[] loss_of_contact_count  # separations per wheel during this output step (contact force dropping to 0), counted at every coupled step
 float64[] loss_of_contact_time  # s, time without contact per wheel during this output step (coupled steps with contact force 0)
+float64[] contact_force_max   # N, largest contact force per wheel over the coupled steps of this output step
+float64[] contact_force_min   # N, smallest contact force per wheel over those steps

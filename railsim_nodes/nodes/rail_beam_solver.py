@@ -223,6 +223,13 @@ class RailBeamSolver(StageNode):
         f.position = f64(self.model.sup.y[ids])
         f.force_left = f64(left["sleeper_force"])
         f.force_right = f64(right["sleeper_force"])
+        side = {"left": "left" if "left" in states else "both", "right": "right" if "right" in states else "both"}
+        for name, out in (("left", left), ("right", right)):
+            s = states[side[name]][0]
+            # over the internal steps (None: a static solver or a reset step: the step's own forces)
+            hi, lo = (s.force_peak, s.force_min) if s.force_peak is not None else (out["sleeper_force"],) * 2
+            setattr(f, f"force_peak_{name}", f64(hi))
+            setattr(f, f"force_min_{name}", f64(lo))
         self.f_pub.publish(f)
         if self.publish_state:
             r = self._stamped(RailState(), msg)
@@ -238,6 +245,8 @@ class RailBeamSolver(StageNode):
             c = self._stamped(WheelRailContact(), msg)
             c.position = f64(y)
             c.contact_force = f64(s.contact_force)
+            c.contact_force_max = f64(s.contact_force if s.contact_peak is None else s.contact_peak)
+            c.contact_force_min = f64(s.contact_force if s.contact_min is None else s.contact_min)
             c.contact_deflection = f64(s.contact_deflection)
             c.irregularity = f64(s.profile)
             c.dof_names = self.steppers["both"].dof_names

@@ -115,7 +115,11 @@ def summarize(sc, model, rail, dist, sleepers, watched, groups=None):
     for m, r in rail.items():
         for k in ("sleeper_force", "ballast_force", "rail_deflection", "rail_moment", "rail_deflection_at_sleepers"):
             arrays[f"rail_{m}_{k}"] = r[k]
-        F = r["sleeper_force"]
+        for k in ("sleeper_force_peak", "sleeper_force_min"):    # over the internal time steps (dynamic, coupled)
+            if k in r:
+                arrays[f"rail_{m}_{k}"] = r[k]
+        F = r.get("sleeper_force_peak", r["sleeper_force"])
+        F_lo = r.get("sleeper_force_min", r["sleeper_force"])
         jmax = int(np.unravel_index(np.argmax(F), F.shape)[1])
         pw = float(F[:, watched].max()) if watched else float(F.max())
         peaks[m] = pw
@@ -124,7 +128,7 @@ def summarize(sc, model, rail, dist, sleepers, watched, groups=None):
                        "peak_relative_to_wheel_load_pct": 100 * pw / float(sc.vehicle.wheel_loads.max()),
                        "max_rail_deflection_m": float(r["rail_deflection"].max()),
                        "max_rail_moment_Nm": float(r["rail_moment"].max()),
-                       "min_support_force_N": float(F.min()),
+                       "min_support_force_N": float(F_lo.min()),
                        "unsettled_contact_steps": int(r["unsettled"])}
     summary = summary_head(sc, rail_sum, dist)
     summary["reference_method"] = analysis.reference_method(peaks)
@@ -179,22 +183,27 @@ PROFILE_GRID = 0.01
 
 def coupled_arrays(sc, r):
     """The coupled method's own arrays (beyond the rail outputs) from its :func:`runs.run_coupled`
-    result ``r``: contact force N, deflection m and profile m under each wheel (nt+1, n_wheels);
+    result ``r``: contact force N (and its extremes over the coupled steps of each output step),
+    deflection m and profile m under each wheel (nt+1, n_wheels);
     vehicle displacements (m, rad) and accelerations (m/s², rad/s²) (nt+1, n_dofs) with their DOF
     names; the static wheel loads N; the track profile r(y) (m, dip positive) on a 1 cm grid."""
     y = np.linspace(0.0, sc.track["rail_length"], int(round(sc.track["rail_length"] / PROFILE_GRID)) + 1)
     prof = np.zeros_like(y) if sc.track_profile is None else np.asarray(sc.track_profile(y), float)
     out = {f"rail_coupled_{k}": r[k] for k in ("contact_force", "contact_deflection", "profile",
-                                               "vehicle_displacement", "vehicle_acceleration", "static_wheel_loads")}
+                                               "vehicle_displacement", "vehicle_acceleration", "static_wheel_loads",
+                                               "contact_force_peak", "contact_force_min") if k in r}
     out.update(vehicle_dofs=np.array(r["vehicle_dofs"], dtype=str), track_profile_y=y, track_profile=prof)
     return out
 
 
 def coupled_summary(r):
     """Per wheel (leading first) of a coupled run ``r``: static load, peak and minimum contact force
-    (N, over the output steps), dynamic amplification (peak / static load), separations and time
-    without contact (s, counted at every coupled step; None if ``r`` has no such counters)."""
-    F, F0 = r["contact_force"], r["static_wheel_loads"]
+    (N, over every coupled step where ``r`` has ``contact_force_peak``/``_min``, else over the
+    output steps), dynamic amplification (peak / static load), separations and time without
+    contact (s, counted at every coupled step; None if ``r`` has no such counters)."""
+    F0 = r["static_wheel_loads"]
+    F = np.concatenate([r.get("contact_force_peak", r["contact_force"]),
+                        r.get("contact_force_min", r["contact_force"])])
     n, t_off = r.get("loss_of_contact_count"), r.get("loss_of_contact_duration")
     wheels = [{"wheel": j, "static_load_N": float(F0[j]), "peak_contact_force_N": float(F[:, j].max()),
                "min_contact_force_N": float(F[:, j].min()), "dynamic_amplification": float(F[:, j].max() / F0[j]),

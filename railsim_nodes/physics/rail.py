@@ -308,3 +308,20 @@ def rail_outputs(model: RailModel, u, v, a, active, wheel_y, wheel_Q):
             "ballast_force": model.ballast_forces(u, v, active) if model.foundation == "discrete" else F.copy(),
             "rail_deflection": model.deflection(u), "rail_moment": M, "rail_shear": V,
             "rail_deflection_at_sleepers": model.deflection(u)[..., model.sleeper_node]}
+
+
+def interval_extremes(X, every):
+    """Largest and smallest value of ``X`` (n·every, ...) over each group of ``every`` consecutive
+    rows: the extremes over the internal time steps of each output step (the output step's own
+    value included, as the group's last row). Returns (max, min), each (n, ...)."""
+    X = np.asarray(X)
+    G = X.reshape((X.shape[0] // int(every), int(every)) + X.shape[1:])
+    return G.max(axis=1), G.min(axis=1)
+
+
+def rail_seat_extremes(model: RailModel, U, V, active, every):
+    """The rail-seat forces' (N, compression positive) extremes over the internal steps of each
+    output step, from the states at every internal step U, V (n·every, dofs) and their support
+    flags: (max, min), each (n, n_sleepers). Peaks between output steps (impacts of a wheel flat
+    last a few ms) are not missed at a coarse output rate."""
+    return interval_extremes(model.sleeper_forces(U, V, active), every)

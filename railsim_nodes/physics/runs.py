@@ -13,7 +13,7 @@ from .coupled import CoupledSolver
 from .fem import point_load_matrix
 from .models import rail_model, sleeper_model
 from .multibody import VehicleSpec, assemble
-from .rail import RailModel, rail_outputs
+from .rail import RailModel, interval_extremes, rail_outputs, rail_seat_extremes
 from .sleeper import SleeperModel
 from .steppers import SleeperStepper
 from .system import NewmarkSolver, StaticSolver
@@ -22,7 +22,9 @@ from .vehicles import train_spec
 
 def run_rail(sc: Scenario, method, model: RailModel | None = None, progress=None):
     """Whole run of the rail solver for ``method``; returns dict of arrays over output steps
-    (index 0 = t = 0): t, wheel_y, and :func:`rail_outputs`."""
+    (index 0 = t = 0): t, wheel_y, and :func:`rail_outputs`; dynamic: also ``sleeper_force_peak``
+    and ``sleeper_force_min`` (nt+1, n_sleepers) N, the rail-seat force extremes over the internal
+    time steps of each output step (:func:`rail.rail_seat_extremes`)."""
     model = model or rail_model(sc)
     veh = sc.vehicle
     nt = sc.n_output
@@ -53,18 +55,24 @@ def run_rail(sc: Scenario, method, model: RailModel | None = None, progress=None
         U0, V0, A0, act0 = nm.u[:, 0].copy(), nm.v[:, 0].copy(), nm.a[:, 0].copy(), nm.active.copy()
         y0 = veh.start_position - veh.axle_offsets
         chunks = [(U0[None], V0[None], A0[None], act0[None])]
+        F0 = model.sleeper_forces(U0, V0, act0)
+        peaks, mins = [F0[None]], [F0[None]]
         every = sc.output_every
-        block = max(1, min(nt, 200))
+        block = max(1, min(nt, 512 // every))        # output steps per call: its internal states stay in cache
         done = 0
         while done < nt:
             nb = min(block, nt - done)
-            chunks.append(nm.advance(nb * every, wheel_y0=y0, wheel_speed=veh.speed, wheel_Q=Q,
-                                     record=True, out_every=every))
+            rec = nm.advance(nb * every, wheel_y0=y0, wheel_speed=veh.speed, wheel_Q=Q, record=True, out_every=1)
+            hi, lo = rail_seat_extremes(model, rec[0], rec[1], rec[3], every)
+            peaks.append(hi)
+            mins.append(lo)
+            chunks.append(tuple(x[every - 1::every] for x in rec))
             done += nb
             if progress:
                 progress(done, nt)
         U, V, A, act = (np.concatenate([c[i] for c in chunks]) for i in range(4))
         out = rail_outputs(model, U, V, A, act, wy, Q)
+        out.update(sleeper_force_peak=np.concatenate(peaks), sleeper_force_min=np.concatenate(mins))
         unsettled = nm.unsettled
     out.update(t=t, wheel_y=wy, wheel_Q=np.broadcast_to(Q, wy.shape).copy(), unsettled=unsettled)
     return out
@@ -92,7 +100,9 @@ def run_coupled(sc: Scenario, vehicle_spec: VehicleSpec, profile=None, wheel_pro
     ``contact_force``, ``contact_deflection`` (nt+1, nw) N, m; ``profile`` (nt+1, nw) m under each
     wheel; ``vehicle_displacement``, ``vehicle_velocity``, ``vehicle_acceleration`` (nt+1, nv) on the
     DOFs ``vehicle_dofs`` (m, rad; downward / nose-down positive); ``static_wheel_loads`` (nw,) N;
-    ``loss_of_contact_count`` (nw,) separations and ``loss_of_contact_duration`` (nw,) s."""
+    ``loss_of_contact_count`` (nw,) separations and ``loss_of_contact_duration`` (nw,) s; the
+    extremes over the internal steps of each output step: ``sleeper_force_peak``/``_min`` (nt+1,
+    n_sleepers) and ``contact_force_peak``/``_min`` (nt+1, nw) N."""
     model = model or rail_model(sc)
     veh = assemble(vehicle_spec)
     cfg = sc.vehicle
@@ -109,10 +119,20 @@ def run_coupled(sc: Scenario, vehicle_spec: VehicleSpec, profile=None, wheel_pro
     chunks = [{k: np.asarray(x)[None] for k, x in first.items()}]
     chunks[0]["profile"] = cs.profile_at(np.zeros(1))
     every = sc.output_every * substeps
-    block, done = max(1, min(nt, 200)), 0
+    F0 = model.sleeper_forces(first["u"], first["v"], first["active"])
+    ext = {"sleeper_force_peak": [F0[None]], "sleeper_force_min": [F0[None]],
+           "contact_force_peak": [chunks[0]["contact_force"]], "contact_force_min": [chunks[0]["contact_force"]]}
+    block, done = max(1, min(nt, 512 // every)), 0   # output steps per call: its internal states stay in cache
     while done < nt:
         nb = min(block, nt - done)
-        chunks.append(cs.advance(nb * every, out_every=every))
+        r = cs.advance(nb * every, out_every=1)
+        for (k_hi, k_lo), (hi, lo) in ((("sleeper_force_peak", "sleeper_force_min"),
+                                        rail_seat_extremes(model, r["u"], r["v"], r["active"], every)),
+                                       (("contact_force_peak", "contact_force_min"),
+                                        interval_extremes(r["contact_force"], every))):
+            ext[k_hi].append(hi)
+            ext[k_lo].append(lo)
+        chunks.append({k: x[every - 1::every] for k, x in r.items()})
         done += nb
         if progress:
             progress(done, nt)
@@ -127,7 +147,8 @@ def run_coupled(sc: Scenario, vehicle_spec: VehicleSpec, profile=None, wheel_pro
                profile=rec["profile"], vehicle_displacement=rec["q"], vehicle_velocity=rec["qd"],
                vehicle_acceleration=rec["qdd"], vehicle_dofs=list(veh.dof_names),
                static_wheel_loads=veh.static_wheel_loads, loss_of_contact_count=count,
-               loss_of_contact_duration=duration, unsettled=cs.unsettled + cs.unconverged)
+               loss_of_contact_duration=duration, unsettled=cs.unsettled + cs.unconverged,
+               **{k: np.concatenate(v) for k, v in ext.items()})
     return out
 
 

@@ -14,19 +14,23 @@ import numpy as np
 from .coupled import CoupledSolver
 from .modal import ModalSleeper
 from .multibody import VehicleSpec, assemble
-from .rail import RailModel
+from .rail import RailModel, interval_extremes, rail_seat_extremes
 from .sleeper import SleeperModel
 from .system import NewmarkSolver, StaticSolver
 
 
 @dataclass
 class State:
-    """Solver state at one output step: arrays (n,) or (n, m); ``active`` the contact flags."""
+    """Solver state at one output step: arrays (n,) or (n, m); ``active`` the contact flags. Rail
+    steppers also give ``force_peak``, ``force_min`` (n_sleepers,) N: the rail-seat force extremes
+    over the internal time steps of the output step (None: the output step's own forces)."""
     t: float
     u: np.ndarray
     v: np.ndarray
     a: np.ndarray
     active: np.ndarray
+    force_peak: np.ndarray = None
+    force_min: np.ndarray = None
 
 
 class RailStepper:
@@ -58,9 +62,11 @@ class RailStepper:
         if self.newmark is None:
             return self._static_state(wheel_y, wheel_Q)
         y0 = np.asarray(wheel_y, float) - speed * self.t
-        self.newmark.advance(self.every, wheel_y0=y0, wheel_speed=speed, wheel_Q=wheel_Q)
+        U, V, _, act = self.newmark.advance(self.every, wheel_y0=y0, wheel_speed=speed, wheel_Q=wheel_Q,
+                                            record=True, out_every=1)
         self.newmark.sync_time(self.t)
-        return self._nm_state()
+        hi, lo = rail_seat_extremes(self.model, U, V, act, self.every)
+        return replace(self._nm_state(), force_peak=hi[0], force_min=lo[0])
 
     def _static_state(self, wheel_y, wheel_Q):
         f = self.model.system.load(wheel_y=wheel_y, wheel_Q=wheel_Q)[:, 0]
@@ -76,7 +82,8 @@ class RailStepper:
 @dataclass
 class CoupledState(State):
     """A coupled step: the rail state plus, per wheel (leading first), ``wheel_y`` (m),
-    ``contact_force`` (N, compression positive), ``contact_deflection`` (m) and ``profile`` (m,
+    ``contact_force`` (N, compression positive; ``contact_peak``, ``contact_min`` its extremes over
+    the coupled steps of the output step), ``contact_deflection`` (m) and ``profile`` (m,
     track + wheel profile under it, dip positive); the vehicle's ``q``, ``qd``, ``qdd`` on
     ``CoupledStepper.dof_names`` (m, m/s, m/s² / rad, rad/s, rad/s²; downward / nose-down +)."""
     wheel_y: np.ndarray = None
@@ -86,6 +93,8 @@ class CoupledState(State):
     q: np.ndarray = None
     qd: np.ndarray = None
     qdd: np.ndarray = None
+    contact_peak: np.ndarray = None
+    contact_min: np.ndarray = None
 
 
 def coupled_spec(specs) -> VehicleSpec:
@@ -149,8 +158,15 @@ class CoupledStepper:
         if n != self.every:
             raise ValueError(f"coupled solver at t = {self.t:.6g} s asked to advance to {t:.6g} s: "
                              f"{n} steps, an output step is {self.every}")
-        rec = self.solver.advance(n, out_every=n)
-        return self._state({k: v[-1] for k, v in rec.items()})
+        rec = self.solver.advance(n, out_every=1)
+        hi, lo = self._seat_extremes(rec, n)
+        c_hi, c_lo = interval_extremes(rec["contact_force"], n)
+        return replace(self._state({k: v[-1] for k, v in rec.items()}), force_peak=hi[0], force_min=lo[0],
+                       contact_peak=c_hi[0], contact_min=c_lo[0])
+
+    def _seat_extremes(self, rec, n):
+        """Rail-seat force extremes over the ``n`` coupled steps of ``rec`` (one row each)."""
+        return rail_seat_extremes(self.model, rec["u"], rec["v"], rec["active"], n)
 
     def _state(self, r):
         return CoupledState(self.t, r["u"], r["v"], r["a"], r["active"], wheel_y=np.asarray(r["wheel_y"]),

@@ -249,26 +249,28 @@ def run_streamed(sc: Scenario, out, progress: Progress | None = None, results="c
             first_s = r["sleeper_band_first"]
             cols[f"rail_{m}_sleeper_band_first"] = first_s
             for k in W.BANDED:
-                cols[f"rail_{m}_{k}_band"] = r[k]
+                if k in r:
+                    cols[f"rail_{m}_{k}_band"] = r[k]
             if deflection == "near_wheels":
                 cols[f"rail_{m}_rail_deflection_near_wheels"] = r["rail_deflection_local"]
             elif deflection == "full":
                 cols[f"rail_{m}_rail_deflection"] = r["rail_deflection"]
-            F, a = r["sleeper_force"], acc[m]
+            F, a = r.get("sleeper_force_peak", r["sleeper_force"]), acc[m]    # over the internal steps
             i, j = np.unravel_index(np.argmax(F), F.shape)
             if F.max() > a["peak"]:
                 a["peak"], a["peak_id"] = float(F.max()), int(first_s[i] + j)
             a["peak_w"] = max(a["peak_w"], float(W.band_take(F, first_s, watched).max()) if watched else float(F.max()))
             a["max_defl"] = max(a["max_defl"], float(r["rail_deflection_at_sleepers"].max()),
                                 float(r["rail_deflection_local"].max()))
-            a["min_F"] = min(a["min_F"], float(F.min()))
+            a["min_F"] = min(a["min_F"], float(r.get("sleeper_force_min", F).min()))
         if "coupled" in rows:
             r = rows["coupled"]
             for k in ("contact_force", "contact_deflection", "profile", "vehicle_displacement", "vehicle_acceleration"):
                 cols[f"rail_coupled_{k}"] = r[k]
-            Fc = r["contact_force"]
-            c_acc = (Fc.max(0), Fc.min(0)) if c_acc is None else (np.maximum(c_acc[0], Fc.max(0)),
-                                                                    np.minimum(c_acc[1], Fc.min(0)))
+            for k in ("contact_force_peak", "contact_force_min"):
+                cols[f"rail_coupled_{k}"] = r[k]
+            hi, lo = r["contact_force_peak"].max(0), r["contact_force_min"].min(0)     # over every coupled step
+            c_acc = (hi, lo) if c_acc is None else (np.maximum(c_acc[0], hi), np.minimum(c_acc[1], lo))
         if sleeper_runs:
             Fw = W.band_take(rows[feed]["sleeper_force"], rows[feed]["sleeper_band_first"], watched)
             forces = np.stack([Fw, Fw], axis=1)

@@ -33,7 +33,7 @@ import numpy as np
 from . import fem
 from .coupled import CoupledSolver
 from .multibody import VehicleModel
-from .rail import RailModel
+from .rail import RailModel, interval_extremes
 from .steppers import CoupledStepper
 from .system import BeamSystem, NewmarkSolver, StaticSolver, Switchables
 from .track import Foundation
@@ -303,7 +303,8 @@ def windowed_rail(sc, method, model: RailModel, margin, chunk=200, travel=None, 
         sw_active[win.switch_index] = nm.active
         out = _outputs(win, nm.u[:, 0][None], nm.v[:, 0][None], nm.active[None], veh.wheel_positions(t_of([0])),
                        lead(np.array([0])), grid, full_deflection)
-        yield {"t": t_of(np.array([0.0])), **out}
+        yield {"t": t_of(np.array([0.0])), **out, "sleeper_force_peak": out["sleeper_force"].copy(),
+               "sleeper_force_min": out["sleeper_force"].copy()}
         y0 = veh.start_position - veh.axle_offsets
         while k < nt:
             nb = min(chunk, nt - k, int(np.floor((lead_hi - lead(k)) / (veh.speed * dt_out) + 1e-9)))
@@ -317,12 +318,15 @@ def windowed_rail(sc, method, model: RailModel, margin, chunk=200, travel=None, 
                 nm2._refactor()
                 win, nm = new, nm2
                 continue
-            U, V, A, act = nm.advance(nb * sc.output_every, wheel_y0=y0, wheel_speed=veh.speed, wheel_Q=Q,
-                                      record=True, out_every=sc.output_every)
+            every = sc.output_every
+            U, V, A, act = nm.advance(nb * every, wheel_y0=y0, wheel_speed=veh.speed, wheel_Q=Q,
+                                      record=True, out_every=1)
+            hi, lo = interval_extremes(win.sleeper_forces(U, V, act), every)      # over the internal steps
+            U, V, act = U[every - 1::every], V[every - 1::every], act[every - 1::every]
             nm.sync_time(t_of(k + nb))
             ks = np.arange(k + 1, k + nb + 1)
             yield {"t": t_of(ks), **_outputs(win, U, V, act, veh.wheel_positions(t_of(ks)), lead(ks), grid,
-                                             full_deflection)}
+                                             full_deflection), "sleeper_force_peak": hi, "sleeper_force_min": lo}
             k += nb
             if progress:
                 progress(k, nt)
@@ -383,11 +387,17 @@ def windowed_coupled(sc, vehicle: VehicleModel, model: RailModel, margin, profil
     st = cs.start_static()
     sw_active = np.zeros(model.system.switch.count, np.bool_)
 
-    def chunk_of(rec, ks):
+    def chunk_of(rec, ks, every=1):
+        """The outputs of ``rec`` (a row per coupled step) every ``every`` rows, with the extremes
+        of the rail-seat and contact forces over each group of rows."""
+        hi, lo = interval_extremes(win.sleeper_forces(rec["u"], rec["v"], rec["active"]), every)
+        c_hi, c_lo = interval_extremes(rec["contact_force"], every)
+        rec = {k: x[every - 1::every] for k, x in rec.items()}
         out = _outputs(win, rec["u"], rec["v"], rec["active"], cs.wheel_y(ks * dt_out), lead(ks), grid,
                        full_deflection)
         out.update(t=ks * dt_out, contact_force=rec["contact_force"], contact_deflection=rec["contact_deflection"],
-                   profile=rec["profile"], vehicle_displacement=rec["q"], vehicle_acceleration=rec["qdd"])
+                   profile=rec["profile"], vehicle_displacement=rec["q"], vehicle_acceleration=rec["qdd"],
+                   sleeper_force_peak=hi, sleeper_force_min=lo, contact_force_peak=c_hi, contact_force_min=c_lo)
         return out
 
     first = {k: np.asarray(x)[None] for k, x in st.items()}
@@ -404,16 +414,17 @@ def windowed_coupled(sc, vehicle: VehicleModel, model: RailModel, margin, profil
                          sw_active[new.switch_index])
             win = new
             continue
-        rec = cs.advance(nb * every, out_every=every)
-        yield chunk_of(rec, np.arange(k + 1, k + nb + 1))
+        rec = cs.advance(nb * every, out_every=1)
+        yield chunk_of(rec, np.arange(k + 1, k + nb + 1), every)
         k += nb
         if progress:
             progress(k, nt)
     return cs
 
 
-BANDED = ("sleeper_force", "ballast_force", "rail_deflection_at_sleepers")
-"""The per-sleeper outputs of a windowed run, given on a band of sleepers."""
+BANDED = ("sleeper_force", "ballast_force", "rail_deflection_at_sleepers", "sleeper_force_peak", "sleeper_force_min")
+"""The per-sleeper outputs of a windowed run, given on a band of sleepers (the extremes over the
+internal steps: dynamic and coupled runs only)."""
 
 
 def expand_band(values, first, n):
@@ -443,7 +454,8 @@ def collect(chunks, n_sleepers=None):
     out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     if n_sleepers is not None:
         for k in BANDED:
-            out[k] = expand_band(out[k], out["sleeper_band_first"], n_sleepers)
+            if k in out:
+                out[k] = expand_band(out[k], out["sleeper_band_first"], n_sleepers)
     return out
 
 
@@ -453,8 +465,9 @@ class WindowStepper:
     re-placed and carried over exactly as :func:`windowed_rail` does (first window ``START_SCALE``
     times the margins; re-placed at the previous step's leading-wheel position once the leading
     wheel passes the window's travel), so the graph and the streamed batch give the same result.
-    The states (:class:`steppers.State`) are on the current window's DOFs; :meth:`outputs` gives
-    the rail-seat forces on the band of sleepers (:meth:`RailWindow.set_band`) and the rail
+    The states (:class:`steppers.State`) are on the current window's DOFs (their force extremes
+    on the band of sleepers); :meth:`outputs` gives the rail-seat forces on the band of sleepers
+    (:meth:`RailWindow.set_band`) and the rail
     state on the window's nodes: message sizes independent of the track's length."""
 
     def __init__(self, model: RailModel, method, time_step, output_every, axle_offsets, margin, output_dt, speed):
@@ -508,9 +521,12 @@ class WindowStepper:
             self._carry(lead - speed * self.output_dt)
         nm = self.solver
         y0 = np.asarray(wheel_y, float) - speed * self.t
-        nm.advance(self.every, wheel_y0=y0, wheel_speed=speed, wheel_Q=wheel_Q)
+        U, V, _, act = nm.advance(self.every, wheel_y0=y0, wheel_speed=speed, wheel_Q=wheel_Q, record=True,
+                                  out_every=1)
         nm.sync_time(self.t)
-        return State(self.t, nm.u[:, 0].copy(), nm.v[:, 0].copy(), nm.a[:, 0].copy(), nm.active.copy())
+        hi, lo = interval_extremes(self.win.sleeper_forces(U, V, act), self.every)    # on the band
+        return State(self.t, nm.u[:, 0].copy(), nm.v[:, 0].copy(), nm.a[:, 0].copy(), nm.active.copy(),
+                     force_peak=hi[0], force_min=lo[0])
 
     def _carry(self, lead):
         """Re-place the window at ``lead`` (m) and carry the Newmark state over."""
@@ -600,6 +616,10 @@ class CoupledWindowStepper(CoupledStepper):
                          new.take(self.win, cs.a), sw_active[new.switch_index])
             self.win = new
         return super().advance_to(t, wheel_y, speed, wheel_Q)
+
+    def _seat_extremes(self, rec, n):
+        """The extremes on the band of sleepers of the current window (as :meth:`outputs`)."""
+        return interval_extremes(self.win.sleeper_forces(rec["u"], rec["v"], rec["active"]), n)
 
     def outputs(self, s, wheel_y, wheel_Q, moment=True):
         """Outputs of window state ``s`` (see :meth:`WindowStepper.outputs`); ``wheel_Q`` the

@@ -45,13 +45,16 @@ T_CONTACT = T.WHEEL_RAIL_CONTACT
 NAMESPACES = ("", *T.RAIL_NAMESPACES)
 LOSS_COUNT, LOSS_TIME = "loss_of_contact_count?", "loss_of_contact_time?"    # optional: not in older recordings
 FIRST_SLEEPER = "first_sleeper?"            # optional: not in older recordings (there always 0)
+PEAK, LOW = "force_peak_left?", "force_min_left?"      # optional: rail-seat extremes over the internal steps
+C_MAX, C_MIN = "contact_force_max?", "contact_force_min?"  # optional: contact extremes over the coupled steps
 FIELDS = {
     T_AXLE: ["dt", "n_steps", "position", "wheel_load_left"],
-    **{T.in_namespace(T_FORCES, ns): ["sleeper_id", "position", "force_left"] for ns in NAMESPACES},
+    **{T.in_namespace(T_FORCES, ns): ["sleeper_id", "position", "force_left", PEAK, LOW] for ns in NAMESPACES},
     **{T.in_namespace(T_RAIL, ns): ["y", "deflection", "moment", "deflection_at_sleepers", FIRST_SLEEPER]
        for ns in NAMESPACES},
     **{T.in_namespace(T_CONTACT, ns): ["contact_force", "contact_deflection", "irregularity", "dof_names",
-                                        "displacement", "acceleration", LOSS_COUNT, LOSS_TIME] for ns in NAMESPACES},
+                                        "displacement", "acceleration", LOSS_COUNT, LOSS_TIME, C_MAX, C_MIN]
+       for ns in NAMESPACES},
     T_RESP: ["sleeper_id", "sleeper_type", "y", "deflection", "pressure", "moment", "shear", "force_left",
              "force_right", "mean_pressure", "delta_p"],
 }
@@ -103,11 +106,19 @@ def coupled_result(ct, steps, sc):
          "profile": ct["irregularity"][rows], "vehicle_displacement": ct["displacement"][rows],
          "vehicle_acceleration": ct["acceleration"][rows], "vehicle_dofs": [str(x) for x in ct["dof_names"][rows[-1]]],
          "static_wheel_loads": assemble(coupled_spec(sc.vehicle.multibody)).static_wheel_loads}
+    if _present(ct, C_MAX) and _present(ct, C_MIN):
+        r.update(contact_force_peak=ct[C_MAX][rows], contact_force_min=ct[C_MIN][rows])
     n, t_off = ct.get(LOSS_COUNT), ct.get(LOSS_TIME)
     if n is not None and t_off is not None and n.dtype != object and t_off.dtype != object:
         r.update(loss_of_contact_count=n[rows].sum(axis=0), loss_of_contact_duration=t_off[rows].sum(axis=0))
         return r, ""
     return r, "the contact messages carry no loss-of-contact counters (an older recording)"
+
+
+def _present(d, field):
+    """True if the optional ``field`` was read for every message (an older recording lacks it)."""
+    x = d.get(field)
+    return x is not None and len(x) > 0 and x.dtype != object
 
 
 def load_recording(path, decoder="auto"):
@@ -226,6 +237,9 @@ def build(info, data):
         F = expand_ids(fo["force_left"][fr], fo["sleeper_id"][fr], model.n_sleepers)
         r = {"t": t, "wheel_y": wheel_y, "sleeper_force": F, "ballast_force": np.full_like(F, np.nan),
              "unsettled": 0}
+        if m != "static" and _present(fo, PEAK) and _present(fo, LOW):   # as the batch: dynamic and coupled
+            r.update(sleeper_force_peak=expand_ids(fo[PEAK][fr], fo["sleeper_id"][fr], model.n_sleepers),
+                     sleeper_force_min=expand_ids(fo[LOW][fr], fo["sleeper_id"][fr], model.n_sleepers))
         if rs_i:
             rr = [rs_i[k] for k in steps]
             first = [int(f or 0) for f in rs[FIRST_SLEEPER][rr]]            # None: an older recording
