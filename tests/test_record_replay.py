@@ -503,7 +503,9 @@ def test_truncated_file_reads_complete_chunks_and_recovers(compression, tmp_path
                                                      frame_id="track"),
                      step=k, run_id="r1", stage="rail", instance="/rail_beam_solver#1",
                      source="rail_beam_solver/dynamic", sleeper_id=np.arange(20, dtype=np.uint32),
-                     position=np.linspace(0.3, 11.7, 20), force_left=np.arange(20.0) + k, force_right=-np.arange(20.0))
+                     position=np.linspace(0.3, 11.7, 20), force_left=np.arange(20.0) + k, force_right=-np.arange(20.0),
+                     **{f"force_{x}_{side}": np.arange(20.0) + k for x in ("peak", "min")
+                        for side in ("left", "right")})
         w.write(cid, ts.serialize_cdr(m, tname), 10**9 + k, k * 10**9, k + 1)
     w.close()
     with open(path, "rb") as f:
