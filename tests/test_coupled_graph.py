@@ -15,7 +15,7 @@ from railsim_nodes.physics.config import load_scenario
 from railsim_nodes.physics.runs import run_coupled, run_method, run_rail
 from railsim_nodes.physics.steppers import coupled_spec
 from railsim_nodes.recording import reader
-from railsim_nodes.recording.report import coupled_result, report
+from railsim_nodes.recording.report import COMPUTE, build, coupled_result, load_recording, report
 
 from ros_harness import (
     Collector,
@@ -82,6 +82,33 @@ def test_three_way_run_equals_the_batch_per_method(three_way):
         assert rows[m]["difference_pct"] == pytest.approx(100 * (rows[m]["peak_sleeper_force_N"] - ref_peak)
                                                           / ref_peak, rel=1e-9)
     assert T.SLEEPER_FORCES not in msgs          # side by side every rail solver is in its namespace
+    # the run time is each method's own compute time (RailState.compute_s), not the run's wall span
+    rec = summary["recording"]
+    for m in METHODS:
+        key = f"rail_{m}"
+        last = by_step(msgs[T.in_namespace(T.RAIL_STATE, m)])[-1].compute_s
+        assert rec["run_time_from"][key] == "compute_s" and rows[m]["run_time_s"] == summary["timings_s"][key] == last
+        assert 0 < rows[m]["run_time_s"] < rec["wall_span_s"][key]
+    assert rows["static"]["run_time_s"] < rows["coupled"]["run_time_s"]     # the paper's cost ranking
+    assert len({rows[m]["run_time_s"] for m in METHODS}) == 3
+    for key in summary["timings_s"]:
+        if key.startswith("sleeper_"):
+            assert rec["run_time_from"][key] == "compute_s" and 0 < summary["timings_s"][key] < rec["wall_span_s"][key]
+
+
+def test_report_of_a_recording_without_compute_times_gives_the_wall_span(three_way):
+    """A recording of the older messages (no compute_s): the run times are the wall-clock spans of
+    the recorded messages, and the note says so."""
+    out, _, _ = three_way
+    info, data = load_recording(out / "run.mcap")
+    for cols in data.values():
+        if COMPUTE in cols:
+            cols[COMPUTE] = np.full(len(cols[COMPUTE]), None, dtype=object)      # as the reader gives it
+    _, summary = build(info, data)
+    rec = summary["recording"]
+    assert set(rec["run_time_from"].values()) == {"wall span"} and len(rec["run_time_from"]) > len(METHODS)
+    assert summary["timings_s"] == rec["wall_span_s"]
+    assert "no compute_s" in rec["note"] and "rail_static" in rec["note"]
 
 
 def test_three_way_run_records_every_step_once_per_namespace(three_way):

@@ -14,3 +14,6 @@ float64[] deflection_right    # m, right rail; empty when equal to the left rail
 float64[] deflection_at_sleepers  # m, left rail deflection at the sleepers first_sleeper, first_sleeper + 1, ...
                               #   (every sleeper, or on a long track the band of SleeperForces; zero outside)
 uint32 first_sleeper          # id of the first sleeper of deflection_at_sleepers (0: from the first sleeper)
+float64 compute_s             # s, time this instance has spent computing (its rail solver's steps and
+                              #   resets, outputs included; CPU time of its thread) up to and including this step;
+                              #   a successor (swap, respawn) or a restarted process counts from 0

@@ -16,3 +16,6 @@ float64 force_left            # N, rail-seat force that loaded this step
 float64 force_right           # N
 float64 mean_pressure         # Pa, bearing-area mean of the pressure
 float64 delta_p               # Pa, max - min of the pressure along the sleeper
+float64 compute_s             # s, time this instance has spent computing (the steps and resets of all its
+                              #   sleepers; CPU time of its thread) up to and including this step (the same in each
+                              #   of its messages of a step); a successor or a restarted process counts from 0

@@ -18,6 +18,7 @@ Topic in: /railsim/axle_loads. Topics out: /railsim[/<namespace>]/sleeper_forces
 from __future__ import annotations
 
 import sys
+import time
 
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
@@ -79,6 +80,7 @@ class RailBeamSolver(StageNode):
         self.method = p["method"]
         self.publish_state = p["publish_rail_state"]
         self.steppers = None
+        self.compute_s = 0.0                    # CPU s of this thread in reset() and the steps (RailState.compute_s)
         self.source = f"{self.get_name()}/{self.method}"
         self.topics = {t: T.in_namespace(t, p["namespace"]) for t in T.RAIL_TOPICS}
         q = data_qos(p["history"])
@@ -156,6 +158,7 @@ class RailBeamSolver(StageNode):
     def reset(self, prev, msg):
         """Static equilibrium at the step before ``msg`` (at t = 0 for step 0), positions derived
         from the linear motion of the vehicle; coupled: of the vehicle on the rail."""
+        t0 = time.thread_time()
         every = self._every(msg)
         k = int(msg.step)
         first = k == 0
@@ -170,6 +173,7 @@ class RailBeamSolver(StageNode):
                                                                                         sides.values())}
         self.reset_step = k - 1 if not first else k
         self.loss_before = None                 # the coupled solver's loss-of-contact counters at the last step
+        self.compute_s += time.thread_time() - t0
 
     def _stepper(self, speed, every):
         dt = self.sc.run["time_step"]
@@ -195,11 +199,12 @@ class RailBeamSolver(StageNode):
     def process(self, msg):
         k = int(msg.step)
         if self.gate and self.gate.is_pass_start(k) and self.reset_step != k:
-            self.reset(None, msg)
+            self.reset(None, msg)               # counts its own time
         y = np.asarray(msg.position)
         if self._outputs() != self.announced:       # before this step's messages: from here on
             self.announced = self._outputs()
             self.acker.announce(*self.announced)
+        t0 = time.thread_time()
         states = {}
         loads = {"both": None} if self.method == "coupled" else self._sides(msg)
         for side, Q in loads.items():
@@ -213,6 +218,7 @@ class RailBeamSolver(StageNode):
         else:
             outs = {side: rail_outputs(self.model, s.u, s.v, s.a, s.active, y, Q)
                     for side, (s, Q) in states.items()}
+        self.compute_s += time.thread_time() - t0          # the step and its outputs, not the messages
         left = outs.get("left", outs.get("both"))
         right = outs.get("right", outs.get("both"))
         f = self._stamped(SleeperForces(), msg)
@@ -232,6 +238,7 @@ class RailBeamSolver(StageNode):
             r.deflection_right = [] if "both" in outs else right["rail_deflection"].tolist()
             r.deflection_at_sleepers = f64(left["rail_deflection_at_sleepers"])
             r.first_sleeper = int(ids[0])
+            r.compute_s = self.compute_s
             self.s_pub.publish(r)
         if self.method == "coupled":
             s = states["both"][0]

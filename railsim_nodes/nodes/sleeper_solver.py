@@ -10,6 +10,7 @@ Topic in: ``input`` (/railsim/sleeper_forces). Topics out: /railsim/sleeper_resp
 from __future__ import annotations
 
 import sys
+import time
 
 import numpy as np
 
@@ -79,6 +80,7 @@ class SleeperSolver(StageNode):
         self.method = p["method"]
         self._build()
         self._warm_up()
+        self.compute_s = 0.0        # CPU s of this thread in reset() and the steps (SleeperResponse.compute_s)
         self.pub = self.create_publisher(SleeperResponse, T.SLEEPER_RESPONSE, data_qos(p["history"] * len(ids)))
         self.setup_stage(p, len(ids), [T.SLEEPER_RESPONSE])
         self.input = p["input"]
@@ -136,6 +138,7 @@ class SleeperSolver(StageNode):
     def reset(self, prev, msg):
         """Static equilibrium under the forces of the step before ``msg`` (or of ``msg`` itself
         when that step is not available, e.g. step 0)."""
+        t0 = time.thread_time()
         if self.gate:                           # the settled bed of this pass; a pass starts at rest
             y, gap = self.gate.bed_gaps(int(msg.step), self.ids[0])
             self.model = settled_sleeper(self.sc, self.type_name, gap, y, support_scale(self.sc, self.ids[0]))
@@ -146,15 +149,18 @@ class SleeperSolver(StageNode):
         ref = prev if prev is not None else msg
         self.reset_state = self.stepper.reset(0.0, self._forces(ref))
         self.reset_step = int(ref.step)
+        self.compute_s += time.thread_time() - t0
 
     def process(self, msg):
         k = int(msg.step)
         if self.gate and self.gate.is_pass_start(k) and self.reset_step != k:
-            self.reset(None, msg)
+            self.reset(None, msg)               # counts its own time
+        t0 = time.thread_time()
         F = self._forces(msg)
         s = self.reset_state if k == self.reset_step else self.stepper.step(F)
         h = F.T                                       # (m, 2)
         res = self.model.response(s.u.T, s.v.T, s.a.T, s.active if self.stepper.nonlinear else None, h)
+        self.compute_s += time.thread_time() - t0
         for c, sid in enumerate(self.ids):
             r = self.stamp_output(SleeperResponse())
             r.header = msg.header
@@ -170,6 +176,7 @@ class SleeperSolver(StageNode):
             r.force_left, r.force_right = float(F[0, c]), float(F[1, c])
             r.mean_pressure = float(res["p_mean"][c])
             r.delta_p = float(res["dp"][c])
+            r.compute_s = self.compute_s
             self.pub.publish(r)
 
 

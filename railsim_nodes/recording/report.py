@@ -12,7 +12,13 @@ from the recording's ``railsim`` metadata record; with it the static axle-load d
 scenario settings are recomputed, and the summary is assembled by the same code as the batch
 (:func:`railsim_nodes.physics.batch.summarize`), so its keys and values match a batch of the same
 scenario restricted to the recorded methods. Not in the messages, hence not in the report: the
-ballast force arrays and ``unsettled_contact_steps``. Run times are the recorded wall-clock spans.
+ballast force arrays and ``unsettled_contact_steps``. Run times (``timings_s``, the method table's
+run time) are the solvers' own compute times (CPU time of the solving thread), as the batch's:
+per series the last cumulative ``compute_s`` (RailState, SleeperResponse) of every instance that
+produced it, summed (a successor after a swap or respawn counts from 0); a recording without it
+(an older one, or a rail solver with publish_rail_state = false) gives the wall-clock span of the
+series' messages instead, and the note says so. ``recording.wall_span_s`` keeps the wall-clock
+spans, ``recording.run_time_from`` what each run time is.
 A coupled rail solver's contact messages (WheelRailContact) give the batch's ``coupled`` summary
 (per wheel: peak and minimum contact force, dynamic amplification, loss-of-contact count and
 time, by the batch's own :func:`~railsim_nodes.physics.batch.coupled_summary`), its arrays and
@@ -45,15 +51,16 @@ T_CONTACT = T.WHEEL_RAIL_CONTACT
 NAMESPACES = ("", *T.RAIL_NAMESPACES)
 LOSS_COUNT, LOSS_TIME = "loss_of_contact_count?", "loss_of_contact_time?"    # optional: not in older recordings
 FIRST_SLEEPER = "first_sleeper?"            # optional: not in older recordings (there always 0)
+COMPUTE = "compute_s?"                      # optional: not in older recordings (there: the wall span)
 FIELDS = {
     T_AXLE: ["dt", "n_steps", "position", "wheel_load_left"],
     **{T.in_namespace(T_FORCES, ns): ["sleeper_id", "position", "force_left"] for ns in NAMESPACES},
-    **{T.in_namespace(T_RAIL, ns): ["y", "deflection", "moment", "deflection_at_sleepers", FIRST_SLEEPER]
-       for ns in NAMESPACES},
+    **{T.in_namespace(T_RAIL, ns): ["y", "deflection", "moment", "deflection_at_sleepers", FIRST_SLEEPER,
+                                    "instance", COMPUTE] for ns in NAMESPACES},
     **{T.in_namespace(T_CONTACT, ns): ["contact_force", "contact_deflection", "irregularity", "dof_names",
                                         "displacement", "acceleration", LOSS_COUNT, LOSS_TIME] for ns in NAMESPACES},
     T_RESP: ["sleeper_id", "sleeper_type", "y", "deflection", "pressure", "moment", "shear", "force_left",
-             "force_right", "mean_pressure", "delta_p"],
+             "force_right", "mean_pressure", "delta_p", "instance", COMPUTE],
 }
 
 
@@ -79,6 +86,20 @@ def _prefix(step_sets):
     while all((k + 1) in s for s in step_sets):
         k += 1
     return k
+
+
+def compute_time(d, rows):
+    """Seconds the producers of the rows ``rows`` of topic columns ``d`` spent computing: the
+    largest cumulative ``compute_s`` of every instance among them, summed over the instances (a
+    successor counts from 0). None if the recording lacks the field (an older one) or the rows."""
+    c = d.get(COMPUTE)
+    rows = np.asarray(rows, dtype=int)
+    if c is None or not len(rows) or c.dtype == object:
+        return None
+    last = {}
+    for inst, v in zip(d["instance"][rows], c[rows]):
+        last[inst] = max(last.get(inst, 0.0), float(v))
+    return sum(last.values())
 
 
 def coupled_result(ct, steps, sc):
@@ -218,7 +239,14 @@ def build(info, data):
     dist = analysis.axle_load_distribution(model, wl)
 
     span = lambda d, idx: float(ns_to_seconds(d["log_time_ns"][idx].max() - d["log_time_ns"][idx].min()))
-    timings = {}
+    timings, wall, run_time_from = {}, {}, {}
+
+    def run_time(key, d, rows, idx):
+        """timings[key]: the compute time of rows ``rows`` of ``d``, else the wall span of ``idx``."""
+        wall[key] = span(d, idx)
+        c = compute_time(d, rows)
+        timings[key] = wall[key] if c is None else c
+        run_time_from[key] = "wall span" if c is None else "compute_s"
     rail = {}
     for m, (fo, fo_i, rs, rs_i) in named.items():
         fr = [fo_i[k] for k in steps]
@@ -238,7 +266,9 @@ def build(info, data):
             nan = np.full((len(steps), len(model.node_y)), np.nan)
             r.update(rail_deflection=nan, rail_moment=nan, rail_deflection_at_sleepers=np.full_like(F, np.nan))
         rail[m] = r
-        timings[f"rail_{m}"] = span(fo, fr)
+        # every row of steps 0..K (a redone step was computed twice), of the RailState (its compute_s)
+        run_time(f"rail_{m}", rs if rs_i else fo, np.flatnonzero(np.asarray(rs.get("step", []), dtype=int) <= K)
+                 if rs_i else [], fr)
     if not rail:
         raise ReportError(f"{info.path}: no {T_FORCES} messages: the rail result is missing")
     contact_note = ""
@@ -259,7 +289,9 @@ def build(info, data):
                    "y": rp["y"][idx[0, 0]],
                    "forces": np.stack([rp["force_left"][idx], rp["force_right"][idx]], axis=1)}
             sleepers.setdefault(tn, {})[m] = res
-            timings[f"sleeper_{tn}_{m}"] = span(rp, idx.ravel())
+            mine = [i for i, r in enumerate(rp["step"]) if int(r) <= K and str(rp["sleeper_type"][i]) == tn
+                    and _method(str(rp["source"][i])) == m and int(rp["sleeper_id"][i]) in g]
+            run_time(f"sleeper_{tn}_{m}", rp, mine, idx.ravel())
     arrays, summary = summarize(sc, model, rail, dist, sleepers, watched)
     # what the messages do not carry
     for m, (_, _, _, rs_i) in named.items():
@@ -279,10 +311,21 @@ def build(info, data):
         "sources": {tp: sorted({str(s) for s in data[tp].get("source", [])}) for tp in data if tp != T_AXLE},
         "rail_methods": list(rail), "sleeper_types": list(sleepers), "sleeper_methods": smethods,
         "scenario_sets_added": extra, "stop_reason": md.get("stop_reason"),
-        "note": "run times are wall-clock spans of the recorded messages; ballast forces and "
-                "unsettled_contact_steps are not in the messages"
+        "wall_span_s": wall, "run_time_from": run_time_from,
+        "note": _run_time_note(run_time_from) + "; ballast forces and unsettled_contact_steps are not in the messages"
                 + (f"; coupled contact summary: {contact_note}" if contact_note else "")}
     return arrays, summary
+
+
+def _run_time_note(run_time_from):
+    """What the run times of the report are (``run_time_from``: timings key -> "compute_s" | "wall span")."""
+    old = [k for k, v in run_time_from.items() if v != "compute_s"]
+    note = ("run times are the solvers' own compute times (compute_s, CPU s: the last cumulative value of "
+            "every producing instance, summed; a successor after a swap counts from 0)")
+    if old:
+        note += (f"; {', '.join(old)}: the recording has no compute_s (an older recording, or no rail_state): "
+                 "the wall-clock span of the recorded messages instead")
+    return note
 
 
 def report(path, out, figures=True, decoder="auto", progress=None, results="compact", loaded=None):
