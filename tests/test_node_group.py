@@ -4,6 +4,7 @@ flow-control protocol still works per node. A swap replaces one rail solver of t
 neighbours go on; a SIGKILLed group is respawned by the launcher and its nodes rejoin as new
 instances. The recording, read back with the independent mcap + mcap_ros2 reader, has every
 (topic, step) exactly once per namespace and the batch's values."""
+import json
 import os
 import signal
 import subprocess
@@ -93,6 +94,13 @@ def test_swap_one_rail_solver_of_the_group(tmp_path):
     for m in ("static", "coupled"):
         assert {x.source for x in msgs[T.in_namespace(T.SLEEPER_FORCES, m)]} == {f"rail_beam_solver_{m}/{m}"}
     assert_forces_equal_the_batch(msgs, ("static", "coupled"))
+    # the report's dynamic run time: both owners' compute times, the successor's counted from 0
+    last = {}
+    for x in msgs[T.in_namespace(T.RAIL_STATE, "dynamic")]:
+        last[x.instance] = max(last.get(x.instance, 0.0), x.compute_s)
+    timings = json.loads((out / "summary.json").read_text())["timings_s"]
+    assert len(last) == 2 and min(last.values()) > 0
+    assert timings["rail_dynamic"] == pytest.approx(sum(last.values()), rel=1e-12)
 
 
 def test_killed_group_is_respawned(tmp_path):
