@@ -8,6 +8,7 @@ from test_batch import batch_run, railsim
 
 from railsim_nodes.physics.config import ConfigError, load_scenario
 from railsim_nodes.physics.multibody import assemble
+from railsim_nodes.physics.runs import run_coupled, run_method
 from railsim_nodes.physics.vehicles import train_spec
 
 
@@ -73,6 +74,22 @@ def test_coupled_time_step_too_coarse(tmp_path):
     assert load_scenario("default", [*sets, "rail.coupled_substeps=3"]).rail_solver["coupled_substeps"] == 3
     with pytest.raises(ConfigError, match="rail.coupled_substeps >= 3"):
         load_scenario("default", [*sets, "rail.coupled_substeps=2"])
+
+
+def test_contact_law_linear_is_close_to_hertz_on_the_default_scenario():
+    """``rail.contact_law``: hertz by default; linear (the Hertz law's tangent at the static wheel
+    load) reaches the coupled solver (the run equals run_coupled with law="linear") and on the smooth
+    default track gives peak contact and sleeper forces within 2 % of Hertz's, but not equal."""
+    hertz_sc, linear_sc = (load_scenario("default", [f"rail.contact_law={law}"]) for law in ("hertz", "linear"))
+    assert load_scenario("default").rail_solver["contact_law"] == "hertz"
+    hertz, linear = run_method(hertz_sc, "coupled"), run_method(linear_sc, "coupled")
+    direct = run_coupled(linear_sc, train_spec(linear_sc.vehicle.multibody), linear_sc.track_profile,
+                         linear_sc.wheel_profiles, "linear")
+    np.testing.assert_array_equal(linear["contact_force"], direct["contact_force"])
+    for k in ("contact_force", "sleeper_force"):
+        h, lin = hertz[k].max(), linear[k].max()
+        assert lin == pytest.approx(h, rel=0.02) and lin != h, k
+    assert not np.array_equal(hertz["contact_force"], linear["contact_force"])
 
 
 def test_train_as_one_coupled_vehicle():

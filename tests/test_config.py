@@ -215,6 +215,7 @@ def cli_batch(out, *sets, root=None):
     (["run.output_rate=3000"], "run.output_rate = 3000.0: 1/output_rate must be a whole multiple"),
     (["vehicle.speed=300"], "vehicle.speed = 300: a number > 0 and <= 200 m/s"),
     (["run.duration=soon"], "run.duration = 'soon': a plain number in s (no unit text: SI only) or auto"),
+    (["rail.contact_law=elastic"], "rail.contact_law = 'elastic': one of: hertz, linear"),
 ])
 def test_cli_bad_overrides_exit_2_without_traceback(tmp_path, sets, expected):
     r = cli_batch(tmp_path, *sets)

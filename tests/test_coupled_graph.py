@@ -286,22 +286,26 @@ def test_coupled_refused_for_a_moving_load_vehicle(tmp_path):
 
 
 # a dipped joint under the leading wheel early in the run: it excites the wheel on its contact spring,
-# where the coupled step size matters
-SUBSTEP_SETS = ["run.duration=0.05", "rail.coupled_substeps=2", "sleepers.types=[standard]",
-                "track.defects=[{type: dipped_joint, position: 4.0, angle: 0.01, half_length: 0.3}]"]
+# where the coupled step size and the contact law matter
+DIPPED = ["run.duration=0.05", "sleepers.types=[standard]",
+          "track.defects=[{type: dipped_joint, position: 4.0, angle: 0.01, half_length: 0.3}]"]
 
 
-def test_graph_coupled_rail_takes_the_coupled_substeps():
-    """``rail.coupled_substeps=2``: the graph's coupled rail (in-process graph) takes two coupled steps
-    per run.time_step as the batch does: rail-seat forces equal the batch's (runs.run_method) to 1e-9
-    of the peak, and differ from one coupled step per time_step by more than 100x that (the setting
-    took effect)."""
-    sc = load_scenario("default", SUBSTEP_SETS)
+@pytest.mark.parametrize("setting,default", [("rail.coupled_substeps=2", "rail.coupled_substeps=1"),
+                                             ("rail.contact_law=linear", "rail.contact_law=hertz")],
+                         ids=["substeps", "contact_law"])
+def test_graph_coupled_rail_takes_the_coupled_settings(setting, default):
+    """``rail.coupled_substeps=2`` (two coupled steps per run.time_step) or ``rail.contact_law=linear``:
+    the graph's coupled rail (in-process graph) runs as the batch does: rail-seat forces equal the
+    batch's (runs.run_method) to 1e-9 of the peak, and differ from the default setting by more than
+    100x that (the setting took effect)."""
+    sets = [*DIPPED, setting]
+    sc = load_scenario("default", sets)
     d = new_domain()
     col = Collector(d, n_responses=len(watched_groups(sc)))
     try:
         p = railsim(ros_env(d), "launch", "default", "--in-process", "--stage", "collector", "--rail-method",
-                    "coupled", "--types", "standard", *set_args(SUBSTEP_SETS))
+                    "coupled", "--types", "standard", *set_args(sets))
         assert p.wait(180) == 0, p.output
     finally:
         col.close()
@@ -311,5 +315,5 @@ def test_graph_coupled_rail_takes_the_coupled_substeps():
     ref = run_method(sc, "coupled")["sleeper_force"]
     tol = 1e-9 * np.abs(ref).max()
     np.testing.assert_allclose(F, ref, rtol=0, atol=tol)
-    one = run_method(load_scenario("default", [*SUBSTEP_SETS, "rail.coupled_substeps=1"]), "coupled")["sleeper_force"]
-    assert np.abs(F - one).max() > 100 * tol
+    other = run_method(load_scenario("default", [*DIPPED, default]), "coupled")["sleeper_force"]
+    assert np.abs(F - other).max() > 100 * tol

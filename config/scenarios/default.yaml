@@ -23,6 +23,7 @@ run:
 rail:
   methods: [static, dynamic, coupled]  # all are run and compared with the reference (coupled if listed)
   coupled_substeps: 1         # coupled steps per run.time_step (>= 20 per contact period are needed)
+  contact_law: hertz          # coupled wheel-rail contact: hertz (F = C_H d^1.5) | linear (its tangent at the static load)
   foundation: continuous      # continuous | discrete
   distribution: sleeper_width # continuous foundation spread over: sleeper_width | tributary
   element_length: 0.1         # m

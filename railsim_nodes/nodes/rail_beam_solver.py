@@ -5,8 +5,9 @@ wheel-rail contact), then acknowledges the step. ``method`` may be changed while
 solver starts from static equilibrium at the current position (coupled: the coupled system's).
 The coupled method takes only the vehicle's position and speed from AxleLoads and computes the
 contact forces itself; it needs a vehicle with multibody data and takes ``rail.coupled_substeps``
-coupled steps per ``run.time_step``, as the batch (runs.run_method). On a long track (``rail.window``:
-auto, always; railsim_nodes.physics.window) the static, dynamic and coupled rail run in a window
+coupled steps per ``run.time_step`` with the contact law ``rail.contact_law``, as the batch
+(runs.run_method). On a long track (``rail.window``: auto, always; railsim_nodes.physics.window)
+the static, dynamic and coupled rail run in a window
 moving with the train, as in the batch, and the messages hold only the band of sleepers around it
 (SleeperForces.sleeper_id; the others carry nothing) and the window's rail nodes (RailState.y):
 their size does not grow with the track. With ``namespace`` (e.g. coupled)
@@ -185,11 +186,12 @@ class RailBeamSolver(StageNode):
             return RailStepper(self.model, self.method, dt, every)
         spec = train_spec(self.sc.vehicle.multibody)                  # the vehicle, as the batch's
         sub = self.sc.rail_solver["coupled_substeps"]                   # coupled steps per time_step, as the batch
+        law = self.sc.rail_solver["contact_law"]                        # hertz | linear, as the batch
         if on:
             return CoupledWindowStepper(self.model, spec, speed, dt, every, offs, margin, self.sc.output_dt,
-                                        self.sc.track_profile, self.sc.wheel_profiles, substeps=sub)
+                                        self.sc.track_profile, self.sc.wheel_profiles, law=law, substeps=sub)
         return CoupledStepper(self.model, spec, speed, dt, every, self.sc.track_profile, self.sc.wheel_profiles,
-                              substeps=sub)
+                              law=law, substeps=sub)
 
     @staticmethod
     def _sides(msg):

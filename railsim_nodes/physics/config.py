@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from .contact import LAWS as CONTACT_LAWS
 from .coupled import MIN_STEPS_PER_CONTACT_PERIOD, contact_frequency, max_contact_step, vehicle_contact_stiffness
 from .multibody import assemble
 from .profile_config import profiles
@@ -134,6 +135,7 @@ RAIL_SOLVER = {"methods": Any_(required=True),
                "element_length": Num("m", **POS),
                "feeds_sleepers": Choice(METHODS, required=False, default=None),
                "coupled_substeps": Num("", lo=1, hi=1000, integer=True, required=False, default=1),
+               "contact_law": Choice(CONTACT_LAWS, required=False, default="hertz"),
                "beam": Choice(BEAMS, required=False, default="euler_bernoulli"),
                "window": Choice(("auto", "always", "never"), required=False, default="auto"),
                "window_tolerance": Num("", lo=1e-12, hi=0.1, required=False, default=3e-5),
