@@ -15,7 +15,7 @@ from railsim_nodes.physics.config import load_scenario
 from railsim_nodes.physics.runs import run_coupled, run_method, run_rail
 from railsim_nodes.physics.steppers import coupled_spec
 from railsim_nodes.recording import reader
-from railsim_nodes.recording.report import coupled_result, report
+from railsim_nodes.recording.report import COMPUTE, build, coupled_result, load_recording, report
 
 from ros_harness import (
     Collector,
@@ -89,6 +89,33 @@ def test_three_way_run_equals_the_batch_per_method(three_way):
         assert rows[m]["difference_pct"] == pytest.approx(100 * (rows[m]["peak_sleeper_force_N"] - ref_peak)
                                                           / ref_peak, rel=1e-9)
     assert T.SLEEPER_FORCES not in msgs          # side by side every rail solver is in its namespace
+    # the run time is each method's own compute time (RailState.compute_s), not the run's wall span
+    rec = summary["recording"]
+    for m in METHODS:
+        key = f"rail_{m}"
+        last = by_step(msgs[T.in_namespace(T.RAIL_STATE, m)])[-1].compute_s
+        assert rec["run_time_from"][key] == "compute_s" and rows[m]["run_time_s"] == summary["timings_s"][key] == last
+        assert 0 < rows[m]["run_time_s"] < rec["wall_span_s"][key]
+    assert rows["static"]["run_time_s"] < rows["coupled"]["run_time_s"]     # the paper's cost ranking
+    assert len({rows[m]["run_time_s"] for m in METHODS}) == 3
+    for key in summary["timings_s"]:
+        if key.startswith("sleeper_"):
+            assert rec["run_time_from"][key] == "compute_s" and 0 < summary["timings_s"][key] < rec["wall_span_s"][key]
+
+
+def test_report_of_a_recording_without_compute_times_gives_the_wall_span(three_way):
+    """A recording of the older messages (no compute_s): the run times are the wall-clock spans of
+    the recorded messages, and the note says so."""
+    out, _, _ = three_way
+    info, data = load_recording(out / "run.mcap")
+    for cols in data.values():
+        if COMPUTE in cols:
+            cols[COMPUTE] = np.full(len(cols[COMPUTE]), None, dtype=object)      # as the reader gives it
+    _, summary = build(info, data)
+    rec = summary["recording"]
+    assert set(rec["run_time_from"].values()) == {"wall span"} and len(rec["run_time_from"]) > len(METHODS)
+    assert summary["timings_s"] == rec["wall_span_s"]
+    assert "no compute_s" in rec["note"] and "rail_static" in rec["note"]
 
 
 def test_three_way_run_records_every_step_once_per_namespace(three_way):
@@ -268,22 +295,26 @@ def test_coupled_refused_for_a_moving_load_vehicle(tmp_path):
 
 
 # a dipped joint under the leading wheel early in the run: it excites the wheel on its contact spring,
-# where the coupled step size matters
-SUBSTEP_SETS = ["run.duration=0.05", "rail.coupled_substeps=2", "sleepers.types=[standard]",
-                "track.defects=[{type: dipped_joint, position: 4.0, angle: 0.01, half_length: 0.3}]"]
+# where the coupled step size and the contact law matter
+DIPPED = ["run.duration=0.05", "sleepers.types=[standard]",
+          "track.defects=[{type: dipped_joint, position: 4.0, angle: 0.01, half_length: 0.3}]"]
 
 
-def test_graph_coupled_rail_takes_the_coupled_substeps():
-    """``rail.coupled_substeps=2``: the graph's coupled rail (in-process graph) takes two coupled steps
-    per run.time_step as the batch does: rail-seat forces equal the batch's (runs.run_method) to 1e-9
-    of the peak, and differ from one coupled step per time_step by more than 100x that (the setting
-    took effect)."""
-    sc = load_scenario("default", SUBSTEP_SETS)
+@pytest.mark.parametrize("setting,default", [("rail.coupled_substeps=2", "rail.coupled_substeps=1"),
+                                             ("rail.contact_law=linear", "rail.contact_law=hertz")],
+                         ids=["substeps", "contact_law"])
+def test_graph_coupled_rail_takes_the_coupled_settings(setting, default):
+    """``rail.coupled_substeps=2`` (two coupled steps per run.time_step) or ``rail.contact_law=linear``:
+    the graph's coupled rail (in-process graph) runs as the batch does: rail-seat forces equal the
+    batch's (runs.run_method) to 1e-9 of the peak, and differ from the default setting by more than
+    100x that (the setting took effect)."""
+    sets = [*DIPPED, setting]
+    sc = load_scenario("default", sets)
     d = new_domain()
     col = Collector(d, n_responses=len(watched_groups(sc)))
     try:
         p = railsim(ros_env(d), "launch", "default", "--in-process", "--stage", "collector", "--rail-method",
-                    "coupled", "--types", "standard", *set_args(SUBSTEP_SETS))
+                    "coupled", "--types", "standard", *set_args(sets))
         assert p.wait(180) == 0, p.output
     finally:
         col.close()
@@ -293,5 +324,5 @@ def test_graph_coupled_rail_takes_the_coupled_substeps():
     ref = run_method(sc, "coupled")["sleeper_force"]
     tol = 1e-9 * np.abs(ref).max()
     np.testing.assert_allclose(F, ref, rtol=0, atol=tol)
-    one = run_method(load_scenario("default", [*SUBSTEP_SETS, "rail.coupled_substeps=1"]), "coupled")["sleeper_force"]
-    assert np.abs(F - one).max() > 100 * tol
+    other = run_method(load_scenario("default", [*DIPPED, default]), "coupled")["sleeper_force"]
+    assert np.abs(F - other).max() > 100 * tol

@@ -5,8 +5,9 @@ wheel-rail contact), then acknowledges the step. ``method`` may be changed while
 solver starts from static equilibrium at the current position (coupled: the coupled system's).
 The coupled method takes only the vehicle's position and speed from AxleLoads and computes the
 contact forces itself; it needs a vehicle with multibody data and takes ``rail.coupled_substeps``
-coupled steps per ``run.time_step``, as the batch (runs.run_method). On a long track (``rail.window``:
-auto, always; railsim_nodes.physics.window) the static, dynamic and coupled rail run in a window
+coupled steps per ``run.time_step`` with the contact law ``rail.contact_law``, as the batch
+(runs.run_method). On a long track (``rail.window``: auto, always; railsim_nodes.physics.window)
+the static, dynamic and coupled rail run in a window
 moving with the train, as in the batch, and the messages hold only the band of sleepers around it
 (SleeperForces.sleeper_id; the others carry nothing) and the window's rail nodes (RailState.y):
 their size does not grow with the track. With ``namespace`` (e.g. coupled)
@@ -18,6 +19,7 @@ Topic in: /railsim/axle_loads. Topics out: /railsim[/<namespace>]/sleeper_forces
 from __future__ import annotations
 
 import sys
+import time
 
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
@@ -79,6 +81,7 @@ class RailBeamSolver(StageNode):
         self.method = p["method"]
         self.publish_state = p["publish_rail_state"]
         self.steppers = None
+        self.compute_s = 0.0                    # CPU s of this thread in reset() and the steps (RailState.compute_s)
         self.source = f"{self.get_name()}/{self.method}"
         self.topics = {t: T.in_namespace(t, p["namespace"]) for t in T.RAIL_TOPICS}
         q = data_qos(p["history"])
@@ -156,6 +159,7 @@ class RailBeamSolver(StageNode):
     def reset(self, prev, msg):
         """Static equilibrium at the step before ``msg`` (at t = 0 for step 0), positions derived
         from the linear motion of the vehicle; coupled: of the vehicle on the rail."""
+        t0 = time.thread_time()
         every = self._every(msg)
         k = int(msg.step)
         first = k == 0
@@ -170,6 +174,7 @@ class RailBeamSolver(StageNode):
                                                                                         sides.values())}
         self.reset_step = k - 1 if not first else k
         self.loss_before = None                 # the coupled solver's loss-of-contact counters at the last step
+        self.compute_s += time.thread_time() - t0
 
     def _stepper(self, speed, every):
         dt = self.sc.run["time_step"]
@@ -181,11 +186,12 @@ class RailBeamSolver(StageNode):
             return RailStepper(self.model, self.method, dt, every)
         spec = train_spec(self.sc.vehicle.multibody)                  # the vehicle, as the batch's
         sub = self.sc.rail_solver["coupled_substeps"]                   # coupled steps per time_step, as the batch
+        law = self.sc.rail_solver["contact_law"]                        # hertz | linear, as the batch
         if on:
             return CoupledWindowStepper(self.model, spec, speed, dt, every, offs, margin, self.sc.output_dt,
-                                        self.sc.track_profile, self.sc.wheel_profiles, substeps=sub)
+                                        self.sc.track_profile, self.sc.wheel_profiles, law=law, substeps=sub)
         return CoupledStepper(self.model, spec, speed, dt, every, self.sc.track_profile, self.sc.wheel_profiles,
-                              substeps=sub)
+                              law=law, substeps=sub)
 
     @staticmethod
     def _sides(msg):
@@ -195,11 +201,12 @@ class RailBeamSolver(StageNode):
     def process(self, msg):
         k = int(msg.step)
         if self.gate and self.gate.is_pass_start(k) and self.reset_step != k:
-            self.reset(None, msg)
+            self.reset(None, msg)               # counts its own time
         y = np.asarray(msg.position)
         if self._outputs() != self.announced:       # before this step's messages: from here on
             self.announced = self._outputs()
             self.acker.announce(*self.announced)
+        t0 = time.thread_time()
         states = {}
         loads = {"both": None} if self.method == "coupled" else self._sides(msg)
         for side, Q in loads.items():
@@ -213,6 +220,7 @@ class RailBeamSolver(StageNode):
         else:
             outs = {side: rail_outputs(self.model, s.u, s.v, s.a, s.active, y, Q)
                     for side, (s, Q) in states.items()}
+        self.compute_s += time.thread_time() - t0          # the step and its outputs, not the messages
         left = outs.get("left", outs.get("both"))
         right = outs.get("right", outs.get("both"))
         f = self._stamped(SleeperForces(), msg)
@@ -239,6 +247,7 @@ class RailBeamSolver(StageNode):
             r.deflection_right = [] if "both" in outs else right["rail_deflection"].tolist()
             r.deflection_at_sleepers = f64(left["rail_deflection_at_sleepers"])
             r.first_sleeper = int(ids[0])
+            r.compute_s = self.compute_s
             self.s_pub.publish(r)
         if self.method == "coupled":
             s = states["both"][0]
