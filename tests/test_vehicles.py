@@ -1,6 +1,7 @@
 """Vehicle files: multibody vehicles (whole vehicle in the file, one rail's side in the model),
 their static wheel loads against the masses and the published axle loads, trains, and every
 mistake reported with file, key, value and what is allowed."""
+import json
 import shutil
 import subprocess
 import sys
@@ -237,6 +238,29 @@ def test_moving_load_file_still_works_and_needs_its_loads(cfg):
     probs = problems(root, "loads")
     assert "or a multibody model" in find(probs, "wheel_loads").allowed
     assert "unless the scenario sets vehicle.speed" in find(probs, "speed").allowed
+
+
+def test_moving_load_file_on_the_default_scenario_leaves_coupled_out(cfg, tmp_path):
+    """The default scenario lists coupled; a moving-load vehicle there runs static and dynamic with a
+    warning (an old vehicle file keeps working as it did), and `railsim batch` does so end to end;
+    coupled asked for explicitly with it is refused (exit 2, the vehicles that have multibody data)."""
+    root, edit = cfg
+    edit("loads", None, text="name: loads\naxle_offsets: [0.0, 2.0]\nwheel_loads: [9.0e4, 8.0e4]\nspeed: 20.0\n")
+    scen = root / "scenarios" / "default.yaml"
+    sc = load_scenario(scen, ["vehicle.name=loads"])
+    assert sc.rail_solver["methods"] == ["static", "dynamic"]
+    assert any("moving-load vehicle" in w and "coupled method is left out" in w for w in sc.warnings)
+    probs = [p for p in pytest.raises(ConfigError, load_scenario, scen,
+                                      ["vehicle.name=loads", "rail.methods=[static, dynamic, coupled]"]).value.problems]
+    assert "freight_wagon" in find(probs, "rail.methods").allowed
+    out = tmp_path / "out"
+    p = subprocess.run([sys.executable, "-m", "railsim_nodes.cli", "batch", str(scen), "--out", str(out),
+                        "--set", "vehicle.name=loads", "--set", "run.duration=0.05", "--no-figures", "--quiet"],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert "coupled method is left out" in p.stderr + p.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert [r["method"] for r in summary["method_comparison"]] == ["static", "dynamic"]
 
 
 def test_bump_stop_is_kept_per_rail(cfg):

@@ -286,10 +286,10 @@ def load_scenario(path, sets=(), root=None, data=None, files=None) -> Scenario:
     _check_rail_solver(rd, rs, track)
     _check_beam(rd, rs, rail, track)
     rc = receptance_settings(rd.file, top.get("receptance") if top else None, track, rs, rd.problems)
-    _check_coupled(rd, rs, vehicle, run)
+    left_out = _check_coupled(rd, rs, vehicle, run, explicit=_sets_key(sets, "rail.methods"))
     _check_sleeper_solver(rd, ss, track, {**types, **{f"bearer at sleeper {j}": b for j, b in bearers.items()}})
     fnd = _foundation(rail, pad, types, track, rs)
-    warnings = _check_speed(rd, vehicle, fnd, run)
+    warnings = left_out + _check_speed(rd, vehicle, fnd, run)
     _fit_run(vehicle, track, run, ss, fnd)
     _check_duration(rd, run)
     _check_vehicle_on_rail(rd, vehicle, track, run)
@@ -505,24 +505,39 @@ def _check_beam(rd: _Reading, rs, rail, track):
            f"(track.rail) has no valid {', '.join(missing)}; add them to its file or use beam: euler_bernoulli")
 
 
-def _check_coupled(rd: _Reading, rs, vehicle, run):
+def _sets_key(sets, key):
+    """True if one of the ``--set`` overrides ``sets`` (``KEY=VALUE``) sets ``key`` or a section holding it."""
+    parts = key.split(".")
+    heads = {".".join(parts[:i]) for i in range(1, len(parts) + 1)}
+    return any(str(x).split("=", 1)[0].strip() in heads for x in sets or ())
+
+
+def _check_coupled(rd: _Reading, rs, vehicle, run, explicit=True):
     """With ``coupled`` in ``rail.methods``: the vehicle has multibody data, and the coupled step
     ``run.time_step / rail.coupled_substeps`` resolves the fastest wheel's contact frequency
-    f_c = √(k_H/M_u)/2π (:mod:`coupled`) with ≥ 20 steps per period."""
+    f_c = √(k_H/M_u)/2π (:mod:`coupled`) with ≥ 20 steps per period. A moving-load vehicle (no
+    multibody data) on a scenario whose own file lists coupled (not ``explicit``-ly asked for with
+    ``--set rail.methods=...``) runs the other methods: coupled is left out, with a warning (returned)."""
     if not (rs and rs["methods"] and "coupled" in rs["methods"] and vehicle and run) or run["time_step"] is None \
             or rs["coupled_substeps"] is None:
-        return
+        return []
+    if vehicle.multibody is None and not explicit and [m for m in rs["methods"] if m != "coupled"] \
+            and rs.get("feeds_sleepers") != "coupled":
+        rs["methods"] = [m for m in rs["methods"] if m != "coupled"]
+        return [f"vehicle.name = {vehicle.name!r} is a moving-load vehicle (no multibody data): the scenario's "
+                f"coupled method is left out, rail.methods = {rs['methods']} (a multibody vehicle: "
+                f"{', '.join(multibody_vehicles(rd.root))})"]
     if vehicle.multibody is None:
         rd.add("rail.methods", rs["methods"],
                f"coupled needs a vehicle with multibody data; vehicle.name = {vehicle.name!r} is a moving-load "
                f"vehicle; vehicles with multibody data: {', '.join(multibody_vehicles(rd.root))}; or leave "
                f"coupled out: rail.methods={[m for m in rs['methods'] if m != 'coupled']}")
-        return
+        return []
     try:
         veh = assemble(train_spec(vehicle.multibody))
     except ValueError as e:
         rd.add("vehicle.name", vehicle.name, f"a vehicle the coupled method can take: {e}")
-        return
+        return []
     k_H = vehicle_contact_stiffness(veh)
     f = contact_frequency(k_H, veh.unsprung_mass)
     dt, n = run["time_step"], rs["coupled_substeps"]
@@ -536,6 +551,7 @@ def _check_coupled(rd: _Reading, rs, vehicle, run):
                f"{veh.unsprung_mass[j]:.4g} kg); a coupled step of {dt / n:.3g} s gives {1 / (f[j] * dt / n):.1f}: "
                f"use run.time_step <= {need:.3g} s, or rail.coupled_substeps >= {math.ceil(dt / need - 1e-9)} "
                f"(now {n})")
+    return []
 
 
 def multibody_vehicles(root: Path):
