@@ -20,7 +20,7 @@ from railsim_nodes.physics.irregularity import (
 )
 
 from analytic import irregularity as ref
-from config_problems import find, problems
+from config_problems import assert_refused, find, problems
 
 ROOT = builtin_config_root()
 
@@ -227,7 +227,35 @@ def test_wheel_flat_needs_a_wheel_radius(tmp_path):
 ])
 def test_cli_bad_profiles_exit_2_without_traceback(tmp_path, sets, expected):
     args = [a for s in sets for a in ("--set", s)]
-    r = subprocess.run([sys.executable, "-m", "railsim_nodes.cli", "batch", "default", "--out", str(tmp_path), *args,
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "railsim_nodes.cli", "batch", "default", "--out", str(out), *args,
                         "--no-figures", "--quiet"], capture_output=True, text=True)
     assert r.returncode == 2, r.stderr
     assert "Traceback" not in r.stderr and expected in r.stderr, r.stderr
+    assert not out.exists(), "a refused run writes nothing"
+
+
+@pytest.mark.parametrize("text, allowed", [
+    ("position,r\n0,0\n15,abc\n30,0\n", "line 3: '15,abc' is not two numbers (position m, r m)"),
+    ("0\n30\n", "line 1: expected two finite numbers (position m, r m), got '0'"),
+    ("0,0\n20,1e-4\n10,0\n30,0\n", "positions must increase strictly: 20 m then 10 m"),
+    ("0,0\n20,1e-4\n", "covering every position the wheels visit on the rail, 1.6 to 28.4 m; "),
+], ids=["non_numeric", "one_column", "unsorted", "short"])
+def test_cli_bad_csv_profile_exit_2_writes_nothing(tmp_path, capsys, text, allowed):
+    """`railsim batch` with a malformed CSV profile, or one the wheels run off (the bogie's wheels
+    visit 1.6 to 28.4 m): exit 2, the file named at its key with what is wrong, nothing written."""
+    csv = tmp_path / "profile.csv"
+    csv.write_text(text)
+    out = tmp_path / "out"
+    assert_refused(["batch", "default", "--out", str(out), "--quiet", "--no-figures",
+                    "--set", f"track.defects=[{{type: csv, file: {csv}}}]"], out, "track.defects[0].file", allowed,
+                   capsys)
+
+
+def test_cli_wheel_flat_beyond_the_wheel_exit_2_writes_nothing(tmp_path, capsys):
+    """A flat that starts a wheel turn (2πR = 2.89 m for R = 0.46 m) or more after the first
+    contact: exit 2 naming the key and the allowed range, nothing written."""
+    out = tmp_path / "out"
+    assert_refused(["batch", "default", "--out", str(out), "--quiet", "--no-figures",
+                    "--set", "vehicle.wheel_flats=[{wheel: 1, length: 0.05, start: 3.0}]"], out,
+                   "vehicle.wheel_flats[0].start", "0 <= start < 2πR = 2.89 m (one wheel turn)", capsys)

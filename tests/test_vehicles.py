@@ -13,6 +13,8 @@ from railsim_nodes.physics.config import ConfigError, builtin_config_root, load_
 from railsim_nodes.physics.multibody import RigidBody, Suspension, VehicleSpec
 from railsim_nodes.physics.vehicles import Unsupported, static_wheel_loads
 
+from config_problems import assert_refused
+
 ROOT = builtin_config_root()
 G = 9.81
 VEHICLES = sorted(p.stem for p in (ROOT / "vehicles").glob("*.yaml"))
@@ -262,3 +264,16 @@ def test_cli_bad_vehicle_exit_2_without_traceback(cfg, tmp_path, text, expected)
                        capture_output=True, text=True)
     assert r.returncode == 2, r.stderr
     assert "Traceback" not in r.stderr and expected in r.stderr, r.stderr
+
+
+def test_cli_negative_suspension_stiffness_exit_2_writes_nothing(tmp_path, capsys):
+    """A vehicle file outside the config tree (vehicle.name = its path) with a negative primary
+    stiffness: `railsim batch` exits 2 naming that file, the key, the value and what is allowed,
+    and writes nothing."""
+    d = vehicle_file("freight_bogie")
+    d["multibody"]["suspensions"][0]["k"] = -4.0e6
+    veh = tmp_path / "soft_bogie.yaml"
+    veh.write_text(yaml.safe_dump(d))
+    out = tmp_path / "out"
+    assert_refused(["batch", "default", "--out", str(out), "--quiet", "--no-figures", "--set", f"vehicle.name={veh}"],
+                   out, "multibody.suspensions[0].k", "-4000000.0: a number >= 0 N/m", capsys, in_file=str(veh))
