@@ -1,7 +1,7 @@
 """The coupled vehicle-track method in the ROS 2 graph, with real node processes on real DDS:
 `railsim run` with the rail methods side by side (each in its namespace) equals the in-process
 runs per method, every (topic, step) recorded once per namespace, the contact topic decodable by
-the independent mcap + mcap_ros2 reader; a runtime switch dynamic -> coupled; the coupled method
+the independent mcap + mcap_ros2 reader; runtime switches dynamic -> coupled and back; the coupled method
 refused for a moving-load vehicle."""
 import json
 import signal
@@ -271,6 +271,60 @@ def test_runtime_switch_dynamic_to_coupled():
     F = np.array([m.force_left for m in forces])
     assert np.abs(F[k] - F[k - 1]).max() < SWITCH_JUMP * np.abs(F).max()
     assert "restarting from the coupled static equilibrium" in rail.output
+
+
+def test_runtime_switch_coupled_to_dynamic(tmp_path):
+    """method:=dynamic set while a coupled rail runs (recorded by a recorder stage): the dynamic
+    solver restarts from static equilibrium at the current position (no jump above SWITCH_JUMP of
+    the peak), every step arrives and is recorded once, the contact topic ends at the switch, and
+    the report of the recording gives the one rail series, named dynamic, with no contact summary."""
+    sets = ["run.duration=0.15"]
+    n = load_scenario("default", sets).n_output
+    d = new_domain()
+    env = ros_env(d)
+    mcap = tmp_path / "switch.mcap"
+    ov = ("-p", overrides_param(sets))
+    col = Collector(d, n_responses=len(SC.sleeper_solver["watched"]))
+    src = node("axle_load_source", env, *ov, "-p", "stages:=['rail', 'sleepers', 'collector', 'recorder']",
+               "-p", "rate_factor:=0.005")                                              # slow until sped up
+    procs = [src, node("rail_beam_solver", env, *ov, "-p", "method:=coupled"), node("sleeper_solver", env, *ov),
+             node("mcap_recorder", env, *ov, "-p", f"output:={mcap}")]
+    rail = procs[1]
+    try:
+        col.wait_for_step("sleeper_forces", 20, timeout=90)
+        ok = railsim(env, "param", "set", "rail_beam_solver", "method", "dynamic")
+        assert ok.wait(30) == 0 and "successful" in ok.output, ok.output
+        fast = railsim(env, "param", "set", "axle_load_source", "rate_factor", "0.0")
+        assert fast.wait(30) == 0, fast.output
+        for p in procs:
+            assert p.wait(90) == 0, f"{p.name}:\n{p.output}"
+    finally:
+        for p in procs:
+            p.kill()
+        col.close()
+    forces = by_step(col.msgs["sleeper_forces"])
+    assert [int(m.step) for m in forces] == list(range(n + 1))
+    methods = [m.source.split("/")[-1] for m in forces]
+    k = methods.index("dynamic")
+    assert k > 20 and set(methods[:k]) == {"coupled"} and set(methods[k:]) == {"dynamic"}
+    F = np.array([m.force_left for m in forces])
+    assert np.abs(F[k] - F[k - 1]).max() < SWITCH_JUMP * np.abs(F).max()
+    assert "method coupled -> dynamic: restarting from static equilibrium" in rail.output
+    # the recording: every step once, as published; the contact messages of the coupled steps only
+    rec = recorded_messages(mcap)
+    assert_steps_once(rec[T.SLEEPER_FORCES], n, T.SLEEPER_FORCES)
+    assert [m.source for m in by_step(rec[T.SLEEPER_FORCES])] == [m.source for m in forces]
+    np.testing.assert_array_equal([m.force_left for m in by_step(rec[T.SLEEPER_FORCES])], F)
+    contact = by_step(rec[T.WHEEL_RAIL_CONTACT])
+    assert [int(m.step) for m in contact] == list(range(k))
+    assert {m.source for m in contact} == {"rail_beam_solver/coupled"}
+    _, summary, _ = report(mcap, tmp_path / "report", figures=False)
+    assert summary["recording"]["steps_reported"] == n + 1 and not summary["recording"]["partial"]
+    assert summary["recording"]["rail_methods"] == ["dynamic"] and "coupled" not in summary
+    assert summary["recording"]["sources"][T.SLEEPER_FORCES] == ["rail_beam_solver/coupled",
+                                                                "rail_beam_solver/dynamic"]
+    peak = np.array([m.force_peak_left for m in forces])         # over the internal steps, as the batch
+    assert summary["rail"]["dynamic"]["peak_sleeper_force_N"] == pytest.approx(peak.max(), rel=1e-12)
 
 
 def test_coupled_refused_for_a_moving_load_vehicle(tmp_path):
