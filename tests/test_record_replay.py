@@ -3,7 +3,8 @@ ROS_DOMAIN_ID, discovery on this machine only): the file is a rosbag2-compatible
 independent readers (rosbags, mcap + mcap_ros2) decode into exactly what was published; SIGINT /
 SIGTERM finish it, after SIGKILL it reads up to the last complete chunk and ``railsim recover``
 completes it; ``railsim report`` equals the batch; a recorded /railsim/sleeper_forces replayed
-into another sleeper type equals the batch for that type; bad inputs are rejected."""
+into another sleeper type equals the batch for that type; a coupled recording's namespaced contact
+and rail-seat forces replay unchanged; bad inputs are rejected."""
 import json
 import signal
 import sys
@@ -341,6 +342,66 @@ def test_replay_time_window_and_remap(recorded, tmp_path):
     side_info = reader.scan(side)
     assert side_info.complete and reader.railsim_metadata(side_info)["stop_reason"] == "finished"
     assert T_F not in side_info.counts, "the forces went to the remapped topic"
+
+
+T_CONTACT_C, T_F_C = (registry.in_namespace(t, "coupled") for t in (registry.WHEEL_RAIL_CONTACT, T_F))
+LIVE = ("run_id", "stage", "instance")          # the player's own (it is the new run's source)
+
+
+def _assert_replayed(got, orig, msg_class, topic):
+    """Replayed messages (decoded by mcap + mcap_ros2) equal the recorded ones in every field but
+    the live ones (run id, stage, instance), each step once."""
+    a, b = {int(m.step): m for m in got}, {int(m.step): m for m in orig}
+    assert len(a) == len(got) and sorted(a) == sorted(b) == list(range(N + 1)), topic
+    fields = [f for f in msg_class.get_fields_and_field_types() if f not in LIVE + ("header",)]
+    for k, mb in b.items():
+        ma = a[k]
+        assert (ma.header.stamp.sec, ma.header.stamp.nanosec, ma.header.frame_id) == \
+            (mb.header.stamp.sec, mb.header.stamp.nanosec, mb.header.frame_id), (topic, k)
+        for f in fields:
+            va, vb = getattr(ma, f), getattr(mb, f)
+            if isinstance(vb, str):
+                assert va == vb, (topic, k, f)
+            else:
+                np.testing.assert_array_equal(np.asarray(va), np.asarray(vb), err_msg=f"{topic} {k} {f}")
+        assert ma.stage == "source" and ma.run_id and ma.run_id != mb.run_id, (topic, k)
+
+
+def test_replay_coupled_contact_and_namespaced_forces(tmp_path):
+    """A coupled rail solver side-by-side style (namespace coupled) recorded; its
+    /railsim/coupled/wheel_rail_contact and /railsim/coupled/sleeper_forces replayed by the player
+    into a recorder stage: the replayed messages, read with mcap + mcap_ros2, equal the recorded
+    ones field by field."""
+    from railsim_msgs.msg import SleeperForces, WheelRailContact
+    env = ros_env(new_domain())
+    orig, again = tmp_path / "coupled.mcap", tmp_path / "replayed.mcap"
+    procs = [node("axle_load_source", env, "-p", OV_ROS, "-p", "stages:=['rail_coupled', 'recorder']"),
+             node("rail_beam_solver", env, "-p", OV_ROS, "-p", "method:=coupled", "-p", "namespace:=coupled",
+                  "-p", "stage:=rail_coupled"),
+             recorder(env, orig)]
+    try:
+        for p in procs:
+            assert p.wait(180) == 0, f"{p.name}:\n{p.output}"
+    finally:
+        for p in procs:
+            p.kill()
+    env = ros_env(new_domain())
+    topics = f"topics:=['{T_CONTACT_C}', '{T_F_C}']"
+    procs = [recorder(env, again, "-p", topics),
+             node("mcap_player", env, "-p", f"input:={orig}", "-p", topics, "-p", "stages:=['recorder']")]
+    try:
+        for p in procs[::-1]:
+            assert p.wait(90) == 0, f"{p.name}:\n{p.output}"
+    finally:
+        for p in procs:
+            p.kill()
+    a, b = mcap_ros2_messages(again), mcap_ros2_messages(orig)
+    assert set(a) == {T_CONTACT_C, T_F_C} and {T_CONTACT_C, T_F_C} <= set(b)
+    assert registry.WHEEL_RAIL_CONTACT not in b and T_F not in b          # the recording is namespaced
+    assert {m.source for m in b[T_CONTACT_C]} == {"rail_beam_solver/coupled"}
+    assert max(max(m.contact_force) for m in b[T_CONTACT_C]) > 50e3        # the wheels are on the rail
+    _assert_replayed(a[T_CONTACT_C], b[T_CONTACT_C], WheelRailContact, T_CONTACT_C)
+    _assert_replayed(a[T_F_C], b[T_F_C], SleeperForces, T_F_C)
 
 
 def test_player_stops_cleanly_on_sigint(recorded):
