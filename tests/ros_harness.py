@@ -11,17 +11,30 @@ import subprocess
 import sys
 import threading
 import time
-from collections import defaultdict
+from collections import defaultdict, deque
 from pathlib import Path
+
+from railsim_nodes.domains import claim_domain
 
 REPO = Path(__file__).resolve().parents[1]
 SOURCE_STAGES = "stages:=['rail', 'sleepers', 'collector']"     # the source waits for a collector too
 _domains = itertools.count(random.Random(os.getpid()).randrange(101))
 
 
+_claims = deque()
+HELD_CLAIMS = 40        # a test's processes are long gone 40 tests later
+
+
 def new_domain():
-    """A ROS_DOMAIN_ID (0..101) not used by another test of this session."""
-    return next(_domains) % 102
+    """A ROS_DOMAIN_ID (1..101) of this test alone: claimed with the launcher's lock files
+    (:func:`railsim_nodes.domains.claim_domain`), so that no other test, no other test session
+    and no `railsim run` on this machine uses it at the same time; the latest HELD_CLAIMS claims
+    are held."""
+    c = claim_domain(next(_domains))
+    _claims.append(c)
+    while len(_claims) > HELD_CLAIMS:
+        _claims.popleft().release()
+    return c.domain
 
 
 def ros_env(domain, **extra):
