@@ -153,8 +153,11 @@ def test_smooth_track_low_speed_equals_moving_load():
 
 
 def test_default_scenario_at_100_kmh_report():
-    """Report (printed, no tolerance: these are the model's results): peak sleeper force, coupled vs
-    dynamic moving-load vs static, whole track and at the watched sleepers 24, 25."""
+    """Report (printed): peak sleeper force, coupled vs dynamic moving-load vs static, whole track
+    and at the watched sleepers 24, 25. Checked only as the framework's reference orders them
+    (static −2.5 %, dynamic −0.3 % against the multibody model; README): at 100 km/h, far below the
+    critical speed, each simpler method gives a lower peak on the watched sleepers, the dynamic
+    within 1 % and the static within 5 % of the coupled (the size of the effects, not our numbers)."""
     sc = load_scenario("default")
     res = {"coupled": run_coupled(sc, y25_half_bogie()), "dynamic": run_rail(sc, "dynamic"),
            "static": run_rail(sc, "static")}
@@ -167,6 +170,9 @@ def test_default_scenario_at_100_kmh_report():
     F = res["coupled"]["contact_force"]
     print(f"contact force {F.min() / 1e3:.2f}..{F.max() / 1e3:.2f} kN (static {F[0, 0] / 1e3:.2f} kN)")
     assert res["coupled"]["unsettled"] == 0
+    c, d, st = (res[k]["sleeper_force"][:, [24, 25]].max() for k in ("coupled", "dynamic", "static"))
+    assert st < d < c
+    assert (c - d) / c < 0.01 and (c - st) / c < 0.05
 
 
 # ------------------------------------------------------------------ energy
