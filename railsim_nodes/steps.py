@@ -476,13 +476,14 @@ class StageOwners:
             changed = self._hand_over(stage, now, why="silent") or changed
         return changed
 
-    def _assign(self, stage, instance, node):
-        # From the slowest stage's next step, not this stage's own: a consumer (e.g. the recorder)
-        # may never get the last steps of an owner killed right after publishing them (its
-        # writers not yet matched by that consumer: transient-local history dies with the
-        # process). Steps redone this way are taken by each consumer once (the first copy of
-        # the step's owner); at the first assignment every stage is at first_step - 1.
-        first = min(self.acked[stage], self.slowest()) + 1
+    def _assign(self, stage, instance, node, redo=False):
+        # ``redo`` (the owner went silent): from the slowest stage's next step, not this stage's
+        # own: a consumer (e.g. the recorder) may never get the last steps of an owner killed right
+        # after publishing them (its writers not yet matched by that consumer: transient-local
+        # history dies with the process). Steps redone this way are taken by each consumer once
+        # (the first copy of the step's owner). An owner that retired is alive until its data
+        # is acknowledged: its successor goes on from its next step.
+        first = (min(self.acked[stage], self.slowest()) if redo else self.acked[stage]) + 1
         self.owner[stage], self.owner_node[stage] = instance, node
         self.history.append((stage, instance, first))
         self.events.append(f"stage {stage!r}: {node} ({instance}) active from step {first}")
@@ -505,7 +506,7 @@ class StageOwners:
         if old is not None:
             self.live[stage].pop(old, None)
         inst = cands[0]                                  # the earliest heard (dicts keep insertion order)
-        self._assign(stage, inst, self.live[stage][inst][0])
+        self._assign(stage, inst, self.live[stage][inst][0], redo=why == "silent")
         return True
 
     def tick(self, now):

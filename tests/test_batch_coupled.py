@@ -46,12 +46,14 @@ def test_loss_of_contact_bookkeeping_matches_the_contact_force(tmp_path):
 
 
 def test_coupled_needs_a_multibody_vehicle(tmp_path):
-    """A moving-load vehicle with rail.methods containing coupled: exit 2 before anything runs, one
-    line naming the vehicle and the vehicles with multibody data."""
+    """A moving-load vehicle with coupled asked for (--set rail.methods=[..., coupled]): exit 2 before
+    anything runs, one line naming the vehicle and the vehicles with multibody data (without the
+    --set, the scenario's own coupled is left out: test_vehicles.py)."""
     veh = tmp_path / "ml_bogie.yaml"
     veh.write_text("name: ml_bogie\nspeed: 27.7778\naxle_offsets: [0.0, 1.8]\nwheel_loads: [110362.5, 110362.5]\n")
     out = tmp_path / "out"
-    r = railsim("batch", "default", "--out", str(out), "--set", f"vehicle.name={veh}")
+    r = railsim("batch", "default", "--out", str(out), "--set", f"vehicle.name={veh}",
+                "--set", "rail.methods=[static, dynamic, coupled]")
     assert r.returncode == 2, r.stderr
     assert "Traceback" not in r.stderr and not out.exists()
     line = next(x for x in r.stderr.splitlines() if "rail.methods" in x)
