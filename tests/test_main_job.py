@@ -45,3 +45,36 @@ def test_railsim_run_live_view_puts_the_bridge_in_the_graph(tmp_path):
     assert "[rerun_bridge]" in p.output and "'viewer'" in p.output and "[railsim view]" not in p.output
     _, steps, _ = read_rrd(out / "run.rrd")["/" + L.FORCE_MAX]["Scalars:scalars"]
     assert list(steps) == list(range(load_scenario("default", ["run.duration=0.02"]).n_output + 1))
+
+
+def test_live_view_of_the_three_way_run_draws_every_method_and_the_contact(tmp_path):
+    """`--live-view` with the default's three rail methods side by side: the bridge in the graph
+    draws every method's largest rail-seat force and the coupled solver's contact force,
+    irregularity and vehicle motion per step, equal to the recorded messages (read back with
+    Rerun's own reader)."""
+    from test_rerun import read_rrd, scalars
+
+    from railsim_nodes import topics as T
+    from railsim_nodes.viz import layout as L
+
+    from ros_harness import recorded_messages
+    sets = ["run.duration=0.02"]
+    n = load_scenario("default", sets).n_output
+    out = tmp_path / "live3"
+    p = railsim(ros_env(new_domain()), "run", "default", "--out", str(out), "--live-view", *set_args(sets))
+    assert p.wait(240) == 0, p.output
+    assert "[rerun_bridge]" in p.output and "[railsim view]" not in p.output
+    d = read_rrd(out / "run.rrd")
+    msgs = recorded_messages(out / "run.mcap")
+    for m in ("static", "dynamic", "coupled"):
+        f = sorted(msgs[T.in_namespace(T.SLEEPER_FORCES, m)], key=lambda x: x.step)
+        _, s, got = scalars(d, L.method_path(m, "sleeper_forces/max"))
+        np.testing.assert_array_equal(s, np.arange(n + 1))
+        np.testing.assert_allclose(got[:, 0], [max(max(x.force_left), max(x.force_right)) for x in f],
+                                   rtol=1e-12, err_msg=m)
+    c = sorted(msgs[T.in_namespace(T.WHEEL_RAIL_CONTACT, "coupled")], key=lambda x: x.step)
+    for leaf, field in (("force", "contact_force"), ("irregularity", "irregularity"),
+                        ("displacement", "displacement"), ("acceleration", "acceleration")):
+        _, s, got = scalars(d, L.contact_path("coupled", leaf))
+        np.testing.assert_array_equal(s, np.arange(n + 1))
+        np.testing.assert_allclose(got, [getattr(x, field) for x in c], rtol=1e-12, err_msg=leaf)
