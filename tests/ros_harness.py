@@ -141,6 +141,20 @@ def graph_nodes(env, sets, source=(), rail=(), sleepers=()):
             node("rail_beam_solver", env, *ov, *rail), node("sleeper_solver", env, *ov, *sleepers))
 
 
+def finish(procs, timeout=90):
+    """Each process ends with exit code 0 within ``timeout``; on failure the message holds the
+    output of every process (the one that hangs is often not the one at fault)."""
+    for p in procs:
+        try:
+            rc = p.wait(timeout)
+        except AssertionError as e:
+            for q in procs:
+                q.kill()
+            raise AssertionError(f"{e}\n" + "".join(f"\n--- {q.name}:\n{q.output}" for q in procs if q is not p)) \
+                from None
+        assert rc == 0, f"{p.name}:\n{p.output}"
+
+
 def assert_rejected(proc, needle, timeout=30, rc=2):
     """A process that must refuse its input: exit code ``rc``, ``needle`` in its output, and no
     traceback."""

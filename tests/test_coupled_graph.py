@@ -21,6 +21,7 @@ from ros_harness import (
     Collector,
     assert_rejected,
     assert_steps_once,
+    finish,
     graph_nodes,
     new_domain,
     node,
@@ -225,8 +226,7 @@ def test_loss_of_contact_from_the_recording_equals_the_batch(tmp_path):
              node("rail_beam_solver", env, *ov, "-p", "method:=coupled"),
              node("mcap_recorder", env, *ov, "-p", f"output:={mcap}")]
     try:
-        for p in procs:
-            assert p.wait(180) == 0, f"{p.name}:\n{p.output}"
+        finish(procs, 180)
     finally:
         for p in procs:
             p.kill()
@@ -240,6 +240,19 @@ def test_loss_of_contact_from_the_recording_equals_the_batch(tmp_path):
     assert_steps_once(msgs, sc.n_output, T.WHEEL_RAIL_CONTACT)
     assert sum(np.asarray(m.loss_of_contact_count) for m in msgs).tolist() == \
         [w["loss_of_contact_count"] for w in ref["wheels"]]
+
+
+def switch_step(forces, n, before, after):
+    """The step k at which the rail solver's messages ``forces`` (by step) switch from method
+    ``before`` to ``after``, checked: every step 0..n once, k > 20, no other method, and no
+    rail-seat force jumps by more than SWITCH_JUMP of the peak at the switch. Returns (k, forces (n+1, m))."""
+    assert [int(m.step) for m in forces] == list(range(n + 1))
+    methods = [m.source.split("/")[-1] for m in forces]
+    k = methods.index(after)
+    assert k > 20 and set(methods[:k]) == {before} and set(methods[k:]) == {after}
+    F = np.array([m.force_left for m in forces])
+    assert np.abs(F[k] - F[k - 1]).max() < SWITCH_JUMP * np.abs(F).max()
+    return k, F
 
 
 def test_runtime_switch_dynamic_to_coupled():
@@ -263,13 +276,7 @@ def test_runtime_switch_dynamic_to_coupled():
         for p in (src, rail, slp):
             p.kill()
         col.close()
-    forces = by_step(col.msgs["sleeper_forces"])
-    assert [int(m.step) for m in forces] == list(range(n + 1))
-    methods = [m.source.split("/")[-1] for m in forces]
-    k = methods.index("coupled")
-    assert k > 20 and set(methods[:k]) == {"dynamic"} and set(methods[k:]) == {"coupled"}
-    F = np.array([m.force_left for m in forces])
-    assert np.abs(F[k] - F[k - 1]).max() < SWITCH_JUMP * np.abs(F).max()
+    switch_step(by_step(col.msgs["sleeper_forces"]), n, "dynamic", "coupled")
     assert "restarting from the coupled static equilibrium" in rail.output
 
 
@@ -296,19 +303,13 @@ def test_runtime_switch_coupled_to_dynamic(tmp_path):
         assert ok.wait(30) == 0 and "successful" in ok.output, ok.output
         fast = railsim(env, "param", "set", "axle_load_source", "rate_factor", "0.0")
         assert fast.wait(30) == 0, fast.output
-        for p in procs:
-            assert p.wait(90) == 0, f"{p.name}:\n{p.output}"
+        finish(procs, 90)
     finally:
         for p in procs:
             p.kill()
         col.close()
     forces = by_step(col.msgs["sleeper_forces"])
-    assert [int(m.step) for m in forces] == list(range(n + 1))
-    methods = [m.source.split("/")[-1] for m in forces]
-    k = methods.index("dynamic")
-    assert k > 20 and set(methods[:k]) == {"coupled"} and set(methods[k:]) == {"dynamic"}
-    F = np.array([m.force_left for m in forces])
-    assert np.abs(F[k] - F[k - 1]).max() < SWITCH_JUMP * np.abs(F).max()
+    k, F = switch_step(forces, n, "coupled", "dynamic")
     assert "method coupled -> dynamic: restarting from static equilibrium" in rail.output
     # the recording: every step once, as published; the contact messages of the coupled steps only
     rec = recorded_messages(mcap)

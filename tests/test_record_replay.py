@@ -26,7 +26,17 @@ from railsim_nodes.recording import reader
 from railsim_nodes.recording.recover import recover
 from railsim_nodes.recording.writer import RecordingWriter
 
-from ros_harness import Collector, assert_rejected, new_domain, node, overrides_param, railsim, ros_env, set_args
+from ros_harness import (
+    Collector,
+    assert_rejected,
+    finish,
+    new_domain,
+    node,
+    overrides_param,
+    railsim,
+    ros_env,
+    set_args,
+)
 
 # a short run (0.1 s: 200 output steps) with the bogie passing the watched sleepers (24/25, at 14.7
 # and 15.3 m) during it
@@ -380,8 +390,7 @@ def test_replay_coupled_contact_and_namespaced_forces(tmp_path):
                   "-p", "stage:=rail_coupled"),
              recorder(env, orig)]
     try:
-        for p in procs:
-            assert p.wait(180) == 0, f"{p.name}:\n{p.output}"
+        finish(procs, 180)
     finally:
         for p in procs:
             p.kill()
@@ -390,8 +399,7 @@ def test_replay_coupled_contact_and_namespaced_forces(tmp_path):
     procs = [recorder(env, again, "-p", topics),
              node("mcap_player", env, "-p", f"input:={orig}", "-p", topics, "-p", "stages:=['recorder']")]
     try:
-        for p in procs[::-1]:
-            assert p.wait(90) == 0, f"{p.name}:\n{p.output}"
+        finish(procs[::-1], 90)
     finally:
         for p in procs:
             p.kill()

@@ -19,6 +19,7 @@ from railsim_nodes.physics.config import load_scenario
 from ros_harness import (
     assert_rejected,
     assert_steps_once,
+    finish,
     new_domain,
     node,
     overrides_param,
@@ -75,20 +76,6 @@ def static_graph(env, out, rail_method="static", source=(), rec=()):
     slp = node("sleeper_solver", env, *OV, "-p", "method:=static", "-p", "sleeper_type:=standard")
     recorder = node("mcap_recorder", env, *OV, "-p", f"output:={out}", *rec)
     return src, rail, slp, recorder
-
-
-def finish(procs, timeout=90):
-    """Each process ends with exit code 0 within ``timeout``; on failure the message holds the
-    output of every process (the one that hangs is often not the one at fault)."""
-    for p in procs:
-        try:
-            rc = p.wait(timeout)
-        except AssertionError as e:
-            for q in procs:
-                q.kill()
-            raise AssertionError(f"{e}\n" + "".join(f"\n--- {q.name}:\n{q.output}" for q in procs if q is not p)) \
-                from None
-        assert rc == 0, f"{p.name}:\n{p.output}"
 
 
 # ------------------------------------------------------------------------------- isolation
