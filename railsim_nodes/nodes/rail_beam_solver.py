@@ -231,9 +231,8 @@ class RailBeamSolver(StageNode):
         f.position = f64(self.model.sup.y[ids])
         f.force_left = f64(left["sleeper_force"])
         f.force_right = f64(right["sleeper_force"])
-        side = {"left": "left" if "left" in states else "both", "right": "right" if "right" in states else "both"}
         for name, out in (("left", left), ("right", right)):
-            s = states[side[name]][0]
+            s = states.get(name, states.get("both"))[0]
             # over the internal steps (None: a static solver or a reset step: the step's own forces)
             hi, lo = (s.force_peak, s.force_min) if s.force_peak is not None else (out["sleeper_force"],) * 2
             setattr(f, f"force_peak_{name}", f64(hi))

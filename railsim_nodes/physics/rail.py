@@ -319,9 +319,10 @@ def interval_extremes(X, every):
     return G.max(axis=1), G.min(axis=1)
 
 
-def rail_seat_extremes(model: RailModel, U, V, active, every):
+def rail_seat_extremes(rail, U, V, active, every):
     """The rail-seat forces' (N, compression positive) extremes over the internal steps of each
     output step, from the states at every internal step U, V (n·every, dofs) and their support
-    flags: (max, min), each (n, n_sleepers). Peaks between output steps (impacts of a wheel flat
-    last a few ms) are not missed at a coarse output rate."""
-    return interval_extremes(model.sleeper_forces(U, V, active), every)
+    flags: (max, min), each (n, n_sleepers). ``rail``: a :class:`RailModel`, or a moving window of
+    one (``window.RailWindow``: its band of sleepers) — what has ``sleeper_forces``. Peaks between
+    output steps (impacts of a wheel flat last a few ms) are not missed at a coarse output rate."""
+    return interval_extremes(rail.sleeper_forces(U, V, active), every)

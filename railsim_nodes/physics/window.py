@@ -33,7 +33,7 @@ import numpy as np
 from . import fem
 from .coupled import CoupledSolver
 from .multibody import VehicleModel
-from .rail import RailModel, interval_extremes
+from .rail import RailModel, interval_extremes, rail_seat_extremes
 from .steppers import CoupledStepper
 from .system import BeamSystem, NewmarkSolver, StaticSolver, Switchables
 from .track import Foundation
@@ -321,7 +321,7 @@ def windowed_rail(sc, method, model: RailModel, margin, chunk=200, travel=None, 
             every = sc.output_every
             U, V, A, act = nm.advance(nb * every, wheel_y0=y0, wheel_speed=veh.speed, wheel_Q=Q,
                                       record=True, out_every=1)
-            hi, lo = interval_extremes(win.sleeper_forces(U, V, act), every)      # over the internal steps
+            hi, lo = rail_seat_extremes(win, U, V, act, every)                    # over the internal steps
             U, V, act = U[every - 1::every], V[every - 1::every], act[every - 1::every]
             nm.sync_time(t_of(k + nb))
             ks = np.arange(k + 1, k + nb + 1)
@@ -390,7 +390,7 @@ def windowed_coupled(sc, vehicle: VehicleModel, model: RailModel, margin, profil
     def chunk_of(rec, ks, every=1):
         """The outputs of ``rec`` (a row per coupled step) every ``every`` rows, with the extremes
         of the rail-seat and contact forces over each group of rows."""
-        hi, lo = interval_extremes(win.sleeper_forces(rec["u"], rec["v"], rec["active"]), every)
+        hi, lo = rail_seat_extremes(win, rec["u"], rec["v"], rec["active"], every)
         c_hi, c_lo = interval_extremes(rec["contact_force"], every)
         rec = {k: x[every - 1::every] for k, x in rec.items()}
         out = _outputs(win, rec["u"], rec["v"], rec["active"], cs.wheel_y(ks * dt_out), lead(ks), grid,
@@ -524,7 +524,7 @@ class WindowStepper:
         U, V, _, act = nm.advance(self.every, wheel_y0=y0, wheel_speed=speed, wheel_Q=wheel_Q, record=True,
                                   out_every=1)
         nm.sync_time(self.t)
-        hi, lo = interval_extremes(self.win.sleeper_forces(U, V, act), self.every)    # on the band
+        hi, lo = rail_seat_extremes(self.win, U, V, act, self.every)    # on the band
         return State(self.t, nm.u[:, 0].copy(), nm.v[:, 0].copy(), nm.a[:, 0].copy(), nm.active.copy(),
                      force_peak=hi[0], force_min=lo[0])
 
@@ -619,7 +619,7 @@ class CoupledWindowStepper(CoupledStepper):
 
     def _seat_extremes(self, rec, n):
         """The extremes on the band of sleepers of the current window (as :meth:`outputs`)."""
-        return interval_extremes(self.win.sleeper_forces(rec["u"], rec["v"], rec["active"]), n)
+        return rail_seat_extremes(self.win, rec["u"], rec["v"], rec["active"], n)
 
     def outputs(self, s, wheel_y, wheel_Q, moment=True):
         """Outputs of window state ``s`` (see :meth:`WindowStepper.outputs`); ``wheel_Q`` the

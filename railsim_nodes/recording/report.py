@@ -95,10 +95,10 @@ def compute_time(d, rows):
     """Seconds the producers of the rows ``rows`` of topic columns ``d`` spent computing: the
     largest cumulative ``compute_s`` of every instance among them, summed over the instances (a
     successor counts from 0). None if the recording lacks the field (an older one) or the rows."""
-    c = d.get(COMPUTE)
     rows = np.asarray(rows, dtype=int)
-    if c is None or not len(rows) or c.dtype == object:
+    if not len(rows) or not _present(d, COMPUTE):
         return None
+    c = d[COMPUTE]
     last = {}
     for inst, v in zip(d["instance"][rows], c[rows]):
         last[inst] = max(last.get(inst, 0.0), float(v))
@@ -129,9 +129,9 @@ def coupled_result(ct, steps, sc):
          "static_wheel_loads": assemble(coupled_spec(sc.vehicle.multibody)).static_wheel_loads}
     if _present(ct, C_MAX) and _present(ct, C_MIN):
         r.update(contact_force_peak=ct[C_MAX][rows], contact_force_min=ct[C_MIN][rows])
-    n, t_off = ct.get(LOSS_COUNT), ct.get(LOSS_TIME)
-    if n is not None and t_off is not None and n.dtype != object and t_off.dtype != object:
-        r.update(loss_of_contact_count=n[rows].sum(axis=0), loss_of_contact_duration=t_off[rows].sum(axis=0))
+    if _present(ct, LOSS_COUNT) and _present(ct, LOSS_TIME):
+        r.update(loss_of_contact_count=ct[LOSS_COUNT][rows].sum(axis=0),
+                 loss_of_contact_duration=ct[LOSS_TIME][rows].sum(axis=0))
         return r, ""
     return r, "the contact messages carry no loss-of-contact counters (an older recording)"
 
