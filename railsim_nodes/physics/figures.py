@@ -53,7 +53,9 @@ def _rail_methods(arrays):
 
 
 def sleeper_force_time(arrays, summary, out):
-    """Force on the (middle) watched sleeper over time, one line per rail method."""
+    """Force on the (middle) watched sleeper over time, one line per rail method at the output
+    steps; where the results hold the extremes over the internal time steps (dynamic, coupled) they
+    are shaded around the line and give the peak in the legend (the summary's peaks)."""
     t = arrays["t"]
     watched = arrays["watched"]
     j = int(watched[len(watched) // 2]) if len(watched) else int(len(arrays["sleeper_positions"]) // 2)
@@ -61,11 +63,23 @@ def sleeper_force_time(arrays, summary, out):
     for m in _rail_methods(arrays):
         style, label = METHOD_STYLE[m]
         F = arrays[f"rail_{m}_sleeper_force"][:, j]
-        ax.plot(t, F * KN, style, label=f"{label} (peak {F.max() * KN:.2f} kN)")
+        ext = _extremes(arrays, f"rail_{m}_sleeper_force", j)
+        peak = (F if ext is None else ext[0]).max()
+        line, = ax.plot(t, F * KN, style, label=f"{label} (peak {peak * KN:.2f} kN)")
+        if ext is not None:
+            ax.fill_between(t, ext[1] * KN, ext[0] * KN, color=line.get_color(), alpha=0.25, lw=0)
     ax.set(xlabel="time [s]", ylabel="rail-seat force [kN]", title=f"Force on sleeper {j} by method")
     ax.grid(alpha=0.3)
     ax.legend()
     return _save(fig, out, "sleeper_force_time.png")
+
+
+def _extremes(arrays, key, j):
+    """Column ``j`` of the extremes over the internal time steps of ``arrays[key]`` (``key_peak``,
+    ``key_min``) as (max, min), or None where the results do not hold them (static, long tracks)."""
+    if f"{key}_peak" not in arrays or f"{key}_min" not in arrays:
+        return None
+    return arrays[f"{key}_peak"][:, j], arrays[f"{key}_min"][:, j]
 
 
 def contact_force(arrays, summary, out):
@@ -76,7 +90,11 @@ def contact_force(arrays, summary, out):
     fig, ax = plt.subplots(2, 2, figsize=(13, 7), sharex="col", gridspec_kw={"height_ratios": [3, 1]})
     for j in range(F.shape[1]):
         c = f"C{j}"
-        ax[0, 0].plot(t, F[:, j] * KN, color=c, lw=0.9, label=f"wheel {j} (peak {F[:, j].max() * KN:.1f} kN)")
+        ext = _extremes(arrays, "rail_coupled_contact_force", j)
+        peak = (F[:, j] if ext is None else ext[0]).max()
+        ax[0, 0].plot(t, F[:, j] * KN, color=c, lw=0.9, label=f"wheel {j} (peak {peak * KN:.1f} kN)")
+        if ext is not None:
+            ax[0, 0].fill_between(t, ext[1] * KN, ext[0] * KN, color=c, alpha=0.25, lw=0)
         ax[0, 1].plot(y[:, j], F[:, j] * KN, color=c, lw=0.9, label=f"wheel {j}")
         for a in ax[0]:
             a.axhline(F0[j] * KN, color=c, lw=0.8, ls="--")
